@@ -1,0 +1,84 @@
+"""``stiffcal``: calibrate linear DEM contact stiffnesses (Kn, Ks) to a target E and nu."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+
+#: Modules that contribute subcommands; each has ``register(subparsers)``.
+COMMAND_MODULES = (
+    "calib.cli.homog_cmds",      # derive, predict, invert
+    "calib.cli.sim_cmds",        # plugins, pack, test
+    "calib.cli.calibrate_cmd",   # calibrate
+)
+
+EPILOG = """examples:
+  stiffcal calibrate                       # the built-in default case
+  stiffcal derive --dim 2                  # derived vs printed equations
+  stiffcal predict --dim 3 --kn 1e8 --ks 5e7 --radius 0.25 --contact-density 24
+  stiffcal plugins                         # registered simulators
+"""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="stiffcal", description=__doc__, epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        ver = version("stiffcal")
+    except PackageNotFoundError:
+        ver = "source"
+    p.add_argument("--version", action="version", version=f"stiffcal {ver}")
+    p.add_argument("-v", "--verbose", action="count", default=0, help="log more (-vv for debug)")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    for mod in COMMAND_MODULES:
+        try:
+            m = importlib.import_module(mod)
+        except ModuleNotFoundError as exc:
+            if exc.name == mod:
+                continue
+            raise
+        m.register(sub)
+    return p
+
+
+def user_errors() -> tuple[type[BaseException], ...]:
+    """Exception types that mean 'bad input': one line on stderr, exit 2."""
+    from homog.errors import HomogError
+    from simulators.errors import SetupError
+
+    from ..errors import CalibError, UsageError
+
+    return (HomogError, SetupError, CalibError, UsageError, FileNotFoundError, IsADirectoryError,
+            PermissionError)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=(logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)],
+                        format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    from simulators.errors import RunError
+
+    try:
+        return int(args.func(args) or 0)
+    except user_errors() as exc:
+        print(f"stiffcal {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except RunError as exc:
+        print(f"stiffcal {args.command}: run failed: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"stiffcal {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,87 @@
+"""Errors of the simulator layer, grouped by when they happen (ASE style).
+
+Set-up errors are raised before any work is done; run failures during a run.
+Every message names the parameter, the value and what would be valid.
+"""
+
+from __future__ import annotations
+
+
+class SimulatorError(Exception):
+    """Base class of every error raised by :mod:`simulators`."""
+
+
+class SetupError(SimulatorError, ValueError):
+    """Bad input detected before a run starts (a parameter out of range, a bad file)."""
+
+
+class PackingFileError(SetupError):
+    """A packing file that cannot be read or does not hold a valid packing."""
+
+
+class UnknownSimulatorError(SetupError, KeyError):
+    """No simulator of that name is registered; the message lists the valid names."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""
+
+
+class DuplicateSimulatorError(SetupError):
+    """Two plugins registered a simulator under the same name."""
+
+
+class UnsupportedError(SetupError):
+    """The simulator does not support the requested dimension or test."""
+
+
+class RunError(SimulatorError, RuntimeError):
+    """A run that started but failed."""
+
+
+class BlowUpError(RunError):
+    """The integration diverged (NaN, runaway kinetic energy, particles out of the box)."""
+
+
+class ConvergenceError(RunError):
+    """A servo or equilibrium stage did not reach its tolerance within its step budget."""
+
+
+def check_positive(name: str, value: float, *, allow_zero: bool = False) -> float:
+    """Return ``float(value)`` or raise :class:`SetupError` naming the parameter.
+
+    Parameters
+    ----------
+    name : str
+        Parameter name as the user typed it.
+    value : float
+        The value to check (NaN is rejected).
+    allow_zero : bool
+        Accept 0 as well.
+    """
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise SetupError(f"{name} must be a number, got {value!r}") from None
+    ok = v >= 0 if allow_zero else v > 0
+    if not ok or v != v or v == float("inf"):
+        rng = "[0, inf)" if allow_zero else "(0, inf)"
+        raise SetupError(f"{name} = {value!r} is outside the valid range {rng}")
+    return v
+
+
+def check_range(name: str, value: float, lo: float, hi: float) -> float:
+    """Return ``float(value)`` if ``lo <= value <= hi``, else raise :class:`SetupError`."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise SetupError(f"{name} must be a number, got {value!r}") from None
+    if not (lo <= v <= hi):
+        raise SetupError(f"{name} = {value!r} is outside the valid range [{lo}, {hi}]")
+    return v
+
+
+def check_dim(dim: int) -> int:
+    """Return ``dim`` if it is 2 or 3, else raise :class:`SetupError`."""
+    if dim not in (2, 3):
+        raise SetupError(f"dim = {dim!r} is not supported; valid values are 2 and 3")
+    return int(dim)

@@ -1,0 +1,281 @@
+"""Packings as plain data, loadable by any engine.
+
+A packing is the whole mechanical state of an assembly of discs (2D, unit thickness) or spheres
+(3D) between ``2*dim`` rigid, frictionless, axis-aligned walls: positions, radii, velocities,
+spins, wall positions, the contact history (tangential springs) and the material. It is a frozen
+dataclass of numpy arrays, saved to one ``.npz`` so that a packing made by one engine can be
+tested by another (the cross-validation of issue 4 relies on this).
+
+Conventions
+-----------
+* SI units. In 2D every extensive quantity is per unit thickness (1 m): a disc's mass is
+  ``density * pi * r**2 * 1 m``, forces are N per metre of thickness... numerically N for the
+  1 m thick disc, and stresses are force / wall length, in Pa.
+* ``box[a] = (lo, hi)`` are the positions of the two walls normal to axis ``a``. Axis ``dim-1``
+  (y in 2D, z in 3D) is the axial (loading) direction of the small-strain tests.
+* Wall ``w = 2*a + s`` is the wall normal to axis ``a`` on side ``s`` (0 = lo, 1 = hi). In the
+  contact history a particle-wall contact is stored with ``j = -1 - w``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .errors import PackingFileError, SetupError, check_dim, check_positive, check_range
+
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Material:
+    """Linear contact model parameters.
+
+    Attributes
+    ----------
+    kn, ks : float
+        Normal and tangential contact stiffness, N/m (2D: per unit thickness).
+    friction : float
+        Coulomb friction coefficient of particle-particle contacts (walls are frictionless).
+    density : float
+        Particle density, kg/m^3.
+    damping : float
+        Local non-viscous damping coefficient (PFC/YADE), in [0, 1).
+    wall_kn : float or None
+        Wall normal stiffness, N/m; ``None`` means ``kn``.
+    """
+
+    kn: float
+    ks: float
+    friction: float = 1.0
+    density: float = 2650.0
+    damping: float = 0.7
+    wall_kn: float | None = None
+
+    def __post_init__(self) -> None:
+        check_positive("kn", self.kn)
+        check_positive("ks", self.ks, allow_zero=True)
+        check_positive("friction", self.friction, allow_zero=True)
+        check_positive("density", self.density)
+        check_range("damping", self.damping, 0.0, 0.999)
+        if self.wall_kn is not None:
+            check_positive("wall_kn", self.wall_kn)
+
+    @property
+    def kw(self) -> float:
+        """Wall normal stiffness actually used, N/m."""
+        return float(self.kn if self.wall_kn is None else self.wall_kn)
+
+    def replace(self, **changes: Any) -> "Material":
+        """Return a copy with ``changes`` applied (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class Packing:
+    """The full state of an assembly between walls.
+
+    Attributes
+    ----------
+    positions : ndarray, shape (N, dim)
+        Particle centres, m.
+    radii : ndarray, shape (N,)
+        Particle radii, m.
+    box : ndarray, shape (dim, 2)
+        Wall positions ``(lo, hi)`` per axis, m.
+    material : Material
+        Contact model and particle material.
+    stress : float
+        Confining stress the packing was compacted to (and is held at), Pa.
+    velocities : ndarray, shape (N, dim)
+        Translational velocities, m/s.
+    spins : ndarray, shape (N, 1) in 2D, (N, 3) in 3D
+        Angular velocities, rad/s.
+    contact_pairs : ndarray of int64, shape (M, 2)
+        Contact history: ``(i, j)`` with ``i < j`` for particle pairs, ``j = -1 - w`` for walls.
+    contact_shear : ndarray, shape (M, dim)
+        Tangential spring force of each contact in ``contact_pairs``, N, global frame.
+    meta : dict
+        Provenance (engine, seed, friction used in compaction, steps...); JSON-compatible values.
+    """
+
+    positions: np.ndarray
+    radii: np.ndarray
+    box: np.ndarray
+    material: Material
+    stress: float = 1.0e6
+    velocities: np.ndarray | None = None
+    spins: np.ndarray | None = None
+    contact_pairs: np.ndarray | None = None
+    contact_shear: np.ndarray | None = None
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        pos = np.ascontiguousarray(self.positions, dtype=np.float64)
+        if pos.ndim != 2:
+            raise SetupError(f"positions must have shape (N, dim), got {pos.shape}")
+        n, dim = pos.shape
+        check_dim(dim)
+        rad = np.ascontiguousarray(self.radii, dtype=np.float64).reshape(-1)
+        if rad.shape != (n,):
+            raise SetupError(f"radii must have shape ({n},), got {rad.shape}")
+        if n and (not np.all(np.isfinite(rad)) or rad.min() <= 0):
+            raise SetupError(f"radii must be positive and finite; smallest is {rad.min()!r}")
+        if not np.all(np.isfinite(pos)):
+            raise SetupError("positions contain NaN or infinite values")
+        box = np.ascontiguousarray(self.box, dtype=np.float64).reshape(dim, 2)
+        if np.any(box[:, 1] <= box[:, 0]):
+            raise SetupError(f"box must have lo < hi on every axis, got {box.tolist()}")
+        vel = np.zeros((n, dim)) if self.velocities is None else np.ascontiguousarray(self.velocities, dtype=np.float64).reshape(n, dim)
+        nrot = 1 if dim == 2 else 3
+        spins = np.zeros((n, nrot)) if self.spins is None else np.ascontiguousarray(self.spins, dtype=np.float64).reshape(n, nrot)
+        pairs = np.zeros((0, 2), np.int64) if self.contact_pairs is None else np.ascontiguousarray(self.contact_pairs, dtype=np.int64).reshape(-1, 2)
+        shear = np.zeros((len(pairs), dim)) if self.contact_shear is None else np.ascontiguousarray(self.contact_shear, dtype=np.float64).reshape(len(pairs), dim)
+        check_positive("stress", self.stress, allow_zero=True)
+        for name, arr in (("positions", pos), ("radii", rad), ("box", box), ("velocities", vel),
+                          ("spins", spins), ("contact_pairs", pairs), ("contact_shear", shear)):
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        object.__setattr__(self, "stress", float(self.stress))
+        object.__setattr__(self, "meta", dict(self.meta))
+
+    # ------------------------------------------------------------------ derived geometry
+    @property
+    def dim(self) -> int:
+        """Spatial dimension, 2 or 3."""
+        return int(self.positions.shape[1])
+
+    @property
+    def n(self) -> int:
+        """Number of particles."""
+        return int(self.positions.shape[0])
+
+    @property
+    def lengths(self) -> np.ndarray:
+        """Specimen side lengths ``hi - lo`` per axis, m, shape (dim,)."""
+        return self.box[:, 1] - self.box[:, 0]
+
+    @property
+    def volume(self) -> float:
+        """Specimen area S (2D, m^2 per unit thickness) or volume V (3D, m^3)."""
+        return float(np.prod(self.lengths))
+
+    @property
+    def solid_volume(self) -> float:
+        """Total particle area (2D) or volume (3D) (Eq. 33 summed over particles)."""
+        if self.dim == 2:
+            return float(math.pi * np.sum(self.radii**2))
+        return float(4.0 / 3.0 * math.pi * np.sum(self.radii**3))
+
+    @property
+    def porosity(self) -> float:
+        """Porosity phi = void volume / total volume (Eq. 32)."""
+        return 1.0 - self.solid_volume / self.volume
+
+    @property
+    def masses(self) -> np.ndarray:
+        """Particle masses, kg (2D: per unit thickness), shape (N,)."""
+        if self.dim == 2:
+            return self.material.density * math.pi * self.radii**2
+        return self.material.density * 4.0 / 3.0 * math.pi * self.radii**3
+
+    @property
+    def inertias(self) -> np.ndarray:
+        """Moments of inertia about the centre, kg m^2: m r^2/2 (disc), 2 m r^2/5 (sphere)."""
+        f = 0.5 if self.dim == 2 else 0.4
+        return f * self.masses * self.radii**2
+
+    def replace(self, **changes: Any) -> "Packing":
+        """Return a copy with ``changes`` applied (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the whole state to one ``.npz`` file (see :func:`load_packing`)."""
+        import json
+
+        m = self.material
+        np.savez_compressed(
+            path,
+            format_version=np.int64(FORMAT_VERSION),
+            positions=self.positions, radii=self.radii, box=self.box,
+            velocities=self.velocities, spins=self.spins,
+            contact_pairs=self.contact_pairs, contact_shear=self.contact_shear,
+            stress=np.float64(self.stress),
+            material=np.array([m.kn, m.ks, m.friction, m.density, m.damping,
+                               np.nan if m.wall_kn is None else m.wall_kn]),
+            meta=np.array(json.dumps(self.meta, default=str)),
+        )
+
+
+def load_packing(path: str | os.PathLike) -> Packing:
+    """Read a packing written by :meth:`Packing.save`.
+
+    Raises
+    ------
+    PackingFileError
+        If the file is missing, not an ``.npz`` packing, or its arrays are inconsistent.
+    """
+    import json
+
+    p = os.fspath(path)
+    if not os.path.exists(p):
+        raise PackingFileError(f"packing file {p!r} does not exist")
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except Exception as exc:  # zipfile/pickle/format errors
+        raise PackingFileError(f"packing file {p!r} is not a readable .npz packing ({exc})") from None
+    required = ("positions", "radii", "box", "material")
+    missing = [k for k in required if k not in data]
+    if missing:
+        raise PackingFileError(f"packing file {p!r} lacks {', '.join(missing)}; write it with Packing.save")
+    mat = data["material"]
+    try:
+        material = Material(kn=float(mat[0]), ks=float(mat[1]), friction=float(mat[2]),
+                            density=float(mat[3]), damping=float(mat[4]),
+                            wall_kn=None if np.isnan(mat[5]) else float(mat[5]))
+        meta = json.loads(str(data["meta"])) if "meta" in data else {}
+        return Packing(positions=data["positions"], radii=data["radii"], box=data["box"],
+                       material=material, stress=float(data.get("stress", 0.0)),
+                       velocities=data.get("velocities"), spins=data.get("spins"),
+                       contact_pairs=data.get("contact_pairs"), contact_shear=data.get("contact_shear"),
+                       meta=meta)
+    except SetupError as exc:
+        raise PackingFileError(f"packing file {p!r} holds an invalid packing: {exc}") from None
+
+
+def read_text_packing(path: str | os.PathLike, box: Any, material: Material, *, stress: float = 0.0) -> Packing:
+    """Import ``x y [z] r`` text (one particle a line, ``#`` comments) as a packing.
+
+    The contact history is empty: contacts and their prestress are rebuilt by the engine from
+    the overlaps. ``box`` is ``(xmin, xmax, ymin, ymax[, zmin, zmax])`` in m.
+    """
+    p = os.fspath(path)
+    try:
+        arr = np.loadtxt(p, comments="#", ndmin=2)
+    except Exception as exc:
+        raise PackingFileError(f"text packing {p!r} cannot be read as 'x y [z] r' columns ({exc})") from None
+    if arr.shape[1] not in (3, 4):
+        raise PackingFileError(f"text packing {p!r} has {arr.shape[1]} columns; expected 3 (x y r) or 4 (x y z r)")
+    dim = arr.shape[1] - 1
+    b = np.asarray(box, dtype=float).reshape(-1)
+    if b.size != 2 * dim:
+        raise SetupError(f"box = {list(b)} needs {2 * dim} numbers (lo,hi per axis) for a {dim}D packing")
+    try:
+        return Packing(positions=arr[:, :dim], radii=arr[:, dim], box=b.reshape(dim, 2),
+                       material=material, stress=stress, meta={"source": p})
+    except SetupError as exc:
+        raise PackingFileError(f"text packing {p!r}: {exc}") from None
+
+
+def write_text_packing(packing: Packing, path: str | os.PathLike) -> None:
+    """Export ``x y [z] r`` text with the box in a header comment."""
+    cols = "x y r" if packing.dim == 2 else "x y z r"
+    header = f"{cols}\nbox {' '.join(f'{v:.17g}' for v in packing.box.reshape(-1))}"
+    np.savetxt(path, np.column_stack([packing.positions, packing.radii]), header=header, fmt="%.17g")
