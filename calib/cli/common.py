@@ -57,8 +57,9 @@ def emit(args: argparse.Namespace, obj: dict, text: str | Callable[[], str]) -> 
 class Progress:
     """A :data:`simulators.spec.ProgressFn` drawing one tqdm bar per stage on stderr."""
 
-    def __init__(self, enabled: bool = True):
+    def __init__(self, enabled: bool = True, position: int = 0):
         self.enabled = enabled and sys.stderr is not None
+        self.position = position
         self._bar = None
         self._stage = None
 
@@ -70,8 +71,8 @@ class Progress:
         if stage != self._stage or self._bar is None:
             self.close()
             self._stage = stage
-            self._bar = tqdm(total=total, desc=stage, file=sys.stderr, leave=False, dynamic_ncols=True,
-                             mininterval=0.5)
+            self._bar = tqdm(total=total, desc=stage, file=sys.stderr, leave=False,
+                             dynamic_ncols=True, mininterval=0.5, position=self.position)
         if total != self._bar.total:
             self._bar.total = total
         self._bar.n = min(done, total)

@@ -10,8 +10,10 @@ import sys
 #: Modules that contribute subcommands; each has ``register(subparsers)``.
 COMMAND_MODULES = (
     "calib.cli.homog_cmds",      # derive, predict, invert
-    "calib.cli.sim_cmds",        # plugins, pack, test
+    "calib.cli.plugins_cmd",     # plugins
+    "calib.cli.sim_cmds",        # pack, test
     "calib.cli.calibrate_cmd",   # calibrate
+    "calib.cli.study_cmds",      # study packing-fit
 )
 
 EPILOG = """examples:

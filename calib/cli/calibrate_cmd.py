@@ -1,0 +1,159 @@
+"""``stiffcal calibrate``: find Kn, Ks for a target E and nu through any simulator plugin."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .common import Progress, add_json, emit, subparser
+
+EXAMPLE = """stiffcal calibrate                                   # built-in default case (2D, ~600 discs)
+  stiffcal calibrate --simulator numba --dim 2 --E 1e7 --nu 0.2 --method scaled -o runs/a
+  stiffcal calibrate --case paper-1 -o runs/case1       # Section 4.4, case 1 (Table 3)
+  stiffcal calibrate --config run.toml
+  stiffcal calibrate --resume runs/a                    # continue an interrupted run"""
+
+
+def register(sub) -> None:
+    p = subparser(sub, "calibrate", "calibrate Kn, Ks to a target E and nu", EXAMPLE,
+                  description="Hybrid calibration (Qu et al. 2019, Section 4): analytical first guess "
+                              "(Eqs. 29-30 derived), then DEM evaluations by the paper's modified gradient "
+                              "descent (--method paper, Eqs. 35-41) or by the scaling method (--method "
+                              "scaled). Every evaluation is appended to DIR/history.csv at once; Ctrl-C "
+                              "leaves a directory that --resume continues. Exit status: 0 converged, 3 not "
+                              "converged (the best point is reported), 2 bad input, 1 run failure.")
+    g = p.add_argument_group("what to run")
+    g.add_argument("--case", help="a preset: default, paper-1, paper-2, paper-3, paper-4")
+    g.add_argument("--config", help="TOML file of settings (same names as the options, with _)")
+    g.add_argument("--resume", metavar="DIR", help="continue the run in DIR (its settings are used)")
+    g.add_argument("-o", "--out", metavar="DIR", help="run directory (default runs/<case or 'calibrate'>)")
+    g.add_argument("--simulator", help="simulator plugin name (see 'stiffcal plugins'); default numba")
+    t = p.add_argument_group("target")
+    t.add_argument("--dim", type=int, choices=(2, 3))
+    t.add_argument("--E", type=float, help="target Young's modulus, Pa")
+    t.add_argument("--nu", type=float, help="target Poisson's ratio (omit with --E-only)")
+    t.add_argument("--E-only", action="store_true", help="calibrate E alone (beta1 = 1, beta2 = 0)")
+    t.add_argument("--convention", choices=("paper", "intrinsic", "plane-strain"),
+                   help="2D convention of E and nu (default paper)")
+    t.add_argument("--beta1", type=float)
+    t.add_argument("--beta2", type=float)
+    m = p.add_argument_group("method")
+    m.add_argument("--method", choices=("scaled", "paper"))
+    m.add_argument("--mode", choices=("retest", "recompact"))
+    m.add_argument("--estimate", choices=("fit", "packing", "parameter"),
+                   help="contact density of the first guess: Fig. 10 fit, the actual packing, or --packing-parameter")
+    m.add_argument("--packing-parameter", type=float, help="1/((1-phi) Nc_bar) for --estimate parameter")
+    m.add_argument("--guess-convention", choices=("paper", "intrinsic", "plane-strain"))
+    for name in ("alpha-n", "alpha-s", "eta-n", "eta-s", "tol"):
+        m.add_argument(f"--{name}", type=float)
+    m.add_argument("--max-evals", type=int)
+    k = p.add_argument_group("packing and tests")
+    k.add_argument("--packing", help="use this saved .npz packing (retest mode)")
+    k.add_argument("--n", type=int, help="number of particles")
+    k.add_argument("--radius", type=float, help="particle radius (rmin with --rmax), m")
+    k.add_argument("--rmax", type=float, help="maximum radius of a uniform size distribution, m")
+    k.add_argument("--initial-friction", type=float)
+    k.add_argument("--stress", type=float, help="confining stress, Pa")
+    k.add_argument("--seed", type=int)
+    k.add_argument("--friction", type=float, help="test friction")
+    k.add_argument("--strain", type=float, help="axial strain of the tests")
+    add_json(p)
+    p.set_defaults(func=run)
+
+
+_FIELDS = ("simulator", "dim", "E", "nu", "convention", "beta1", "beta2", "method", "mode", "estimate",
+           "packing_parameter", "guess_convention", "alpha_n", "alpha_s", "eta_n", "eta_s", "tol",
+           "max_evals", "packing", "n", "radius", "rmax", "initial_friction", "stress", "seed", "friction",
+           "strain")
+
+
+def settings_from_args(args):
+    """Merge preset < config file < command-line options into Settings."""
+    from ..settings import PRESETS, Settings, from_preset, load_config
+
+    base: dict = {}
+    if args.config:
+        base = load_config(args.config)
+    case = args.case or base.pop("case", None)
+    if case is None and not args.config and all(getattr(args, f, None) is None for f in _FIELDS):
+        case = "default"
+    over = {k: v for k, v in base.items() if k != "case"}
+    for f in _FIELDS:
+        v = getattr(args, f, None)
+        if v is not None:
+            over[f] = v
+    if args.E_only:
+        over.update(nu=None, beta1=1.0, beta2=0.0)
+    if case is not None:
+        return from_preset(case, **over), case
+    merged = {**PRESETS["default"], **over}
+    return Settings(**merged), None
+
+
+def run(args) -> int:
+    from simulators.registry import get_simulator
+
+    from ..calibrate import run_calibration
+    from ..plots import plot_convergence, plot_stress_strain, write_curves_csv
+    from ..rundir import RunDirectory
+    from ..settings import Settings
+
+    if args.resume:
+        rundir = RunDirectory(args.resume)
+        cfg = rundir.read_config()
+        settings = Settings(**cfg["settings"])
+        case = cfg.get("case")
+    else:
+        settings, case = settings_from_args(args)
+        out = args.out or str(Path("runs") / (case or "calibrate"))
+        rundir = RunDirectory(out)
+    sim = get_simulator(settings.simulator)
+    from ..calibrate import make_target
+
+    make_target(settings)  # refuse unreachable targets before any work
+    if not args.resume:
+        rundir.create({"settings": settings.as_dict(), "case": case})
+
+    outer = Progress(enabled=not args.quiet, position=0)
+    inner = Progress(enabled=not args.quiet, position=1)
+    total = settings.max_evals
+
+    def on_eval(ev, res, cached):
+        outer("calibrate: evaluations", ev.index + 1, total)
+        outer.postfix(Kn=f"{ev.kn:.4g}", Ks=f"{ev.ks:.4g}", E=f"{ev.E:.4g}", nu=f"{ev.nu:.4f}",
+                      L=f"{ev.error:.2e}", **({"cached": "yes"} if cached else {}))
+
+    outer("calibrate: evaluations", 0, total)
+    result, last = run_calibration(settings, sim, rundir, inner, on_eval)
+    outer.close()
+    inner.close()
+    d = result.as_dict()
+    d["run_directory"] = str(rundir.path)
+    d["simulator"] = settings.simulator
+    d["convention"] = make_target(settings).convention
+    rundir.write_result(d)
+    if result.history:
+        plot_convergence(result.history, rundir.path / "convergence.png",
+                         title=f"{case or 'calibrate'}: {result.method}/{result.mode}")
+    if last is not None:
+        plot_stress_strain(last, rundir.path / "stress_strain.png")
+        write_curves_csv(last, rundir.path / "curves.csv")
+
+    def text() -> str:
+        conv = make_target(settings).convention
+        lines = [f"{'eval':>4} {'Kn':>14} {'Ks':>14} {'E*':>14} {'nu*':>8} {'E err':>8} {'nu err':>8} {'L':>10}"]
+        for h in result.history:
+            lines.append(f"{h.index:>4} {h.kn:>14.8g} {h.ks:>14.8g} {h.E:>14.8g} {h.nu:>8.4f} "
+                         f"{h.E_error:>8.4f} {h.nu_error:>8.4f} {h.error:>10.3e}")
+        lines.append(f"{'converged' if result.success else 'NOT converged'}: {result.message}")
+        lines.append(f"Kn = {result.x['kn']:.8g} N/m, Ks = {result.x['ks']:.8g} N/m "
+                     f"(Ks/Kn = {result.x['ks'] / result.x['kn']:.4f}); E, nu in the {conv!r} convention; "
+                     f"{result.nfev} evaluations ({result.method}, {result.mode})")
+        lines.append(f"first guess: Kn0 = {result.initial['kn']:.8g}, Ks0 = {result.initial['ks']:.8g} from "
+                     f"{result.initial['estimate']} ({result.initial['convention']} convention)")
+        if result.initial.get("note"):
+            lines.append("note: " + result.initial["note"])
+        lines.append(f"run directory: {rundir.path}")
+        return "\n".join(lines)
+
+    emit(args, d, text)
+    return 0 if result.success else 3

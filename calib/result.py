@@ -1,0 +1,114 @@
+"""Calibration results as data (scipy.optimize.OptimizeResult vocabulary).
+
+Non-convergence is returned, not raised: ``success = False`` with a ``message`` and the best
+point found in ``x``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One DEM evaluation: the stiffnesses tried and what the tests gave (a row of Tables 3-6).
+
+    Attributes
+    ----------
+    index : int
+        0-based evaluation number (the paper's "iteration").
+    kn, ks : float
+        Stiffnesses, N/m.
+    E, nu : float
+        Measured E* and nu* in the target's convention (nu from Eq. 27 / its 2D counterpart).
+    nu_direct : float
+        nu* from the lateral strain of the constant-stress test, same convention.
+    E_error, nu_error, error : float
+        ``E*/E - 1``, ``nu*/nu - 1`` and ``L`` (Eq. 35).
+    seconds : float
+        Wall time of the evaluation.
+    porosity, coordination, contacts : float, float, int
+        Packing statistics of the tested packing.
+    """
+
+    index: int
+    kn: float
+    ks: float
+    E: float
+    nu: float
+    nu_direct: float
+    E_error: float
+    nu_error: float
+    error: float
+    seconds: float = 0.0
+    porosity: float = float("nan")
+    coordination: float = float("nan")
+    contacts: int = 0
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+HISTORY_COLUMNS = tuple(Evaluation.__dataclass_fields__)
+
+
+@dataclass(frozen=True)
+class CalibrationResult:
+    """Outcome of a calibration.
+
+    Attributes
+    ----------
+    x : dict
+        ``{"kn": .., "ks": ..}`` of the accepted (or best) evaluation, N/m.
+    success : bool
+        ``fun < tol`` reached.
+    status : int
+        0 converged; 1 evaluation budget exhausted; 2 the method cannot make progress
+        (vanishing step, target out of reach); 3 interrupted.
+    message : str
+    fun : float
+        Error function L (Eq. 35) at ``x``.
+    nfev : int
+        DEM evaluations made (resumed ones included).
+    nit : int
+        Iterations of the method (updates of the stiffnesses).
+    history : tuple of Evaluation
+    method, mode : str
+        ``paper`` or ``scaled``; ``retest`` or ``recompact``.
+    initial : dict
+        The analytical first guess and how it was made.
+    """
+
+    x: dict
+    success: bool
+    status: int
+    message: str
+    fun: float
+    nfev: int
+    nit: int
+    history: tuple = ()
+    method: str = ""
+    mode: str = ""
+    initial: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The ``stiffcal calibrate --json`` object."""
+        return {
+            "x": dict(self.x), "success": self.success, "status": self.status, "message": self.message,
+            "fun": self.fun, "nfev": self.nfev, "nit": self.nit, "method": self.method, "mode": self.mode,
+            "initial": self.initial,
+            "history": [{"kn": h.kn, "ks": h.ks, "E": h.E, "nu": h.nu, "error": h.error,
+                         "E_error": h.E_error, "nu_error": h.nu_error, "nu_direct": h.nu_direct,
+                         "seconds": h.seconds} for h in self.history],
+        }
+
+
+def finish(history: list, status: int, nit: int, message: str, method: str) -> CalibrationResult:
+    """Build the result of a method: the last evaluation if converged, else the best one."""
+    best = history[-1] if status == 0 else min(history, key=lambda h: h.error)
+    if status != 0:
+        message += f"; best point: evaluation {best.index} with L = {best.error:.3g}"
+    return CalibrationResult(x={"kn": best.kn, "ks": best.ks}, success=status == 0, status=status,
+                             message=message, fun=best.error, nfev=len(history), nit=nit,
+                             history=tuple(history), method=method)

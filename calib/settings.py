@@ -1,0 +1,140 @@
+"""Calibration settings: one frozen dataclass, built-in presets and ``--config run.toml`` files.
+
+Presets ``paper-1`` ... ``paper-4`` are the four cases of Section 4.4 of Qu et al. (2019) with
+the paper's alpha, eta and beta; ``default`` is a small 2D case that runs in a few minutes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass, field
+from typing import Any
+
+from .errors import CalibError
+
+METHODS = ("scaled", "paper")
+ESTIMATES = ("fit", "packing", "parameter")
+
+#: Packing parameter 1/((1-phi) Nc_bar) implied by the paper's row-0 guesses (Tables 3 and 6)
+#: through the derived Eqs. 29-30 in the ``intrinsic`` 2D convention (see docs/calibration.md).
+PAPER_PACKING_PARAMETER = {2: 0.3400, 3: 0.3187}
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Everything a calibration run needs.
+
+    Target: ``E`` (Pa), ``nu`` (None: E only), ``dim``, ``convention`` (2D), ``beta1``, ``beta2``.
+    First guess: ``estimate`` (``fit`` Fig. 10, ``packing`` the actual packing, ``parameter``
+    an explicit ``packing_parameter`` 1/((1-phi) Nc_bar)), ``guess_convention`` (default:
+    ``convention``), ``nu_for_guess`` (E-only targets).
+    Packing: ``packing`` (a saved .npz to use as it is) or ``n``, ``radius`` (and ``rmax`` for a
+    uniform distribution), ``initial_friction``, ``stress``, ``seed``.
+    Tests: ``friction``, ``strain``, ``damping``.
+    Method: ``method`` (``scaled`` or ``paper``), ``mode`` (``retest`` or ``recompact``),
+    ``alpha_n, alpha_s, eta_n, eta_s`` (paper), ``tol``, ``max_evals``.
+    ``options``: engine-specific options passed to the simulator.
+    """
+
+    simulator: str = "numba"
+    dim: int = 2
+    E: float = 1.0e7
+    nu: float | None = 0.2
+    convention: str = "paper"
+    beta1: float = 0.5
+    beta2: float = 0.5
+    estimate: str = "packing"
+    packing_parameter: float | None = None
+    guess_convention: str | None = None
+    nu_for_guess: float = 0.2
+    packing: str | None = None
+    n: int = 600
+    radius: float = 0.1
+    rmax: float | None = None
+    initial_friction: float = 0.1
+    stress: float = 1.0e6
+    seed: int = 1
+    friction: float = 1.0
+    strain: float = 5e-4
+    damping: float = 0.7
+    method: str = "scaled"
+    mode: str = "retest"
+    alpha_n: float = 0.22
+    alpha_s: float = 0.22
+    eta_n: float = 1e-3
+    eta_s: float = 1e-3
+    tol: float = 1e-4
+    max_evals: int = 10
+    options: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise CalibError(f"method = {self.method!r} is unknown; valid: {', '.join(METHODS)}")
+        if self.estimate not in ESTIMATES:
+            raise CalibError(f"estimate = {self.estimate!r} is unknown; valid: {', '.join(ESTIMATES)}")
+        if self.estimate == "parameter" and not (self.packing_parameter and self.packing_parameter > 0):
+            raise CalibError("estimate 'parameter' needs packing_parameter > 0 (1/((1-phi) Nc_bar))")
+        if self.nu is None and self.beta2 != 0:
+            object.__setattr__(self, "beta1", 1.0)
+            object.__setattr__(self, "beta2", 0.0)
+        if not (isinstance(self.max_evals, int) and self.max_evals >= 1):
+            raise CalibError(f"max_evals = {self.max_evals!r} must be an integer >= 1")
+        if not (self.tol > 0):
+            raise CalibError(f"tol = {self.tol!r} is outside the valid range (0, inf)")
+
+    def replace(self, **changes: Any) -> "Settings":
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+_PAPER_COMMON = dict(method="paper", mode="recompact", convention="paper", guess_convention="intrinsic",
+                     estimate="parameter", initial_friction=0.1, stress=1e6, E=1e7, max_evals=12)
+
+PRESETS: dict[str, dict] = {
+    "default": dict(dim=2, n=600, radius=0.1, E=1e7, nu=0.2, method="scaled", mode="retest",
+                    estimate="packing"),
+    # Case 1: 1833 monodisperse discs r = 0.1 m, E and nu, Table 3.
+    "paper-1": dict(_PAPER_COMMON, dim=2, n=1833, radius=0.1, nu=0.2, beta1=0.5, beta2=0.5,
+                    alpha_n=0.22, alpha_s=0.22, eta_n=1e-3, eta_s=1e-3,
+                    packing_parameter=PAPER_PACKING_PARAMETER[2]),
+    # Case 2: 1655 discs, r uniform in [0.05, 0.1] m, E and nu, Table 4.
+    "paper-2": dict(_PAPER_COMMON, dim=2, n=1655, radius=0.05, rmax=0.1, nu=0.2, beta1=0.5, beta2=0.5,
+                    alpha_n=0.2, alpha_s=0.2, eta_n=1e-3, eta_s=1e-3,
+                    packing_parameter=PAPER_PACKING_PARAMETER[2]),
+    # Case 3: E only, Table 5 (its row 0 is Table 3's: the case-1 packing, although the text says
+    # polydisperse).
+    "paper-3": dict(_PAPER_COMMON, dim=2, n=1833, radius=0.1, nu=None, beta1=1.0, beta2=0.0,
+                    alpha_n=0.24, alpha_s=0.24, eta_n=1e-3, eta_s=1e-3,
+                    packing_parameter=PAPER_PACKING_PARAMETER[2]),
+    # Case 4: 4369 monodisperse spheres r = 0.25 m, E only, Table 6.
+    "paper-4": dict(_PAPER_COMMON, dim=3, n=4369, radius=0.25, nu=None, beta1=1.0, beta2=0.0,
+                    alpha_n=0.1, alpha_s=-0.5, eta_n=1e-2, eta_s=1e-2,
+                    packing_parameter=PAPER_PACKING_PARAMETER[3]),
+}
+
+
+def from_preset(name: str, **overrides: Any) -> Settings:
+    """Settings of preset ``name`` with ``overrides`` applied."""
+    if name not in PRESETS:
+        raise CalibError(f"case = {name!r} is unknown; valid cases: {', '.join(PRESETS)}")
+    return Settings(**{**PRESETS[name], **overrides})
+
+
+def load_config(path: str) -> dict:
+    """Read a TOML file of settings (same names as :class:`Settings`; a ``case`` key selects a preset)."""
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise CalibError(f"config file {path!r} does not exist") from None
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise CalibError(f"config file {path!r} cannot be read as TOML: {exc}") from None
+    known = set(Settings.__dataclass_fields__) | {"case"}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise CalibError(f"config file {path!r} has unknown settings: {', '.join(unknown)}; "
+                         f"valid: {', '.join(sorted(known))}")
+    return data
