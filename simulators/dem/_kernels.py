@@ -1,0 +1,334 @@
+"""Numba kernels of one DEM time step: linear contacts, walls, servo, local damping, leapfrog.
+
+Contact law (linear spring model as in PFC's ``linear`` model and YADE's ``FrictPhys``)
+---------------------------------------------------------------------------------------
+For a pair ``i < j`` with branch ``d = x_j - x_i``, normal ``n = d/|d|`` and overlap
+``delta = r_i + r_j - |d|`` (contact only while ``delta > 0``):
+
+* normal force on ``j``: ``Fn = Kn * delta`` along ``+n`` (compression only);
+* contact arms ``a_i = r_i - delta/2``, ``a_j = r_j - delta/2``; relative velocity of the
+  contact point of ``j`` with respect to that of ``i``:
+  ``v_c = v_j - v_i - (a_j w_j + a_i w_i) x n``, tangential part ``v_t = v_c - (v_c.n) n``;
+* incremental shear spring: the stored shear force ``Fs`` is first projected onto the new
+  tangent plane (magnitude kept: rotation with the contact plane), then
+  ``Fs <- Fs - Ks v_t dt`` and capped at the Coulomb limit ``|Fs| <= mu Fn``;
+* force on ``j``: ``Fn n + Fs``; on ``i`` the opposite; torques ``-a_i n x Fs`` on ``i`` and
+  ``-a_j n x Fs`` on ``j``.
+
+Walls are rigid, frictionless and axis-aligned: a particle overlapping wall ``w = 2a + s`` by
+``r - (x_a - lo_a)`` (``s = 0``) or ``r - (hi_a - x_a)`` (``s = 1``) feels ``Kw * overlap``
+along the inward normal.
+
+Local non-viscous damping (PFC, YADE): each component of the resultant force and moment is
+reduced by ``alpha |F_k| sign(v_k)``. Integration is the leapfrog (velocity at half steps):
+``v <- v + F_damped/m dt``, ``x <- x + v dt``.
+
+Determinism: pair forces are computed in a ``prange`` over pairs into per-pair arrays, then
+gathered per particle over a fixed CSR list (``pidx``: ``k`` for the ``j`` role, ``-1-k`` for
+the ``i`` role), so no two threads write the same memory and the summation order is fixed:
+results are bitwise identical for any thread count. Wall forces are summed serially.
+
+Rotations: ``w`` has shape (N, 1) in 2D (spin about z) and (N, 3) in 3D; every kernel takes
+``dim`` at run time, so one compiled version serves both dimensions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+# status bits returned by _run
+ST_REBUILD = 1
+ST_BLOWUP = 2
+
+# wall modes
+WALL_FIXED = 0
+WALL_VELOCITY = 1
+WALL_SERVO = 2
+
+
+@njit(cache=True, parallel=True)
+def _pair_forces(dim, dt, x, v, w, r, pi, pj, shear, fpair, tpi, tpj, fnp, kn, ks, mu):
+    m = pi.shape[0]
+    for k in prange(m):
+        i = pi[k]
+        j = pj[k]
+        d0 = x[j, 0] - x[i, 0]
+        d1 = x[j, 1] - x[i, 1]
+        d2 = x[j, 2] - x[i, 2] if dim == 3 else 0.0
+        dist2 = d0 * d0 + d1 * d1 + d2 * d2
+        rs = r[i] + r[j]
+        if dist2 >= rs * rs:
+            for c in range(dim):
+                shear[k, c] = 0.0
+                fpair[k, c] = 0.0
+            for c in range(tpi.shape[1]):
+                tpi[k, c] = 0.0
+                tpj[k, c] = 0.0
+            fnp[k] = 0.0
+            continue
+        dist = np.sqrt(dist2)
+        ov = rs - dist
+        n0 = d0 / dist
+        n1 = d1 / dist
+        n2 = d2 / dist
+        ai = r[i] - 0.5 * ov
+        aj = r[j] - 0.5 * ov
+        # relative contact velocity v_c = v_j - v_i - (aj wj + ai wi) x n
+        if dim == 2:
+            om = aj * w[j, 0] + ai * w[i, 0]
+            vc0 = v[j, 0] - v[i, 0] + om * n1
+            vc1 = v[j, 1] - v[i, 1] - om * n0
+            vc2 = 0.0
+        else:
+            o0 = aj * w[j, 0] + ai * w[i, 0]
+            o1 = aj * w[j, 1] + ai * w[i, 1]
+            o2 = aj * w[j, 2] + ai * w[i, 2]
+            vc0 = v[j, 0] - v[i, 0] - (o1 * n2 - o2 * n1)
+            vc1 = v[j, 1] - v[i, 1] - (o2 * n0 - o0 * n2)
+            vc2 = v[j, 2] - v[i, 2] - (o0 * n1 - o1 * n0)
+        vn = vc0 * n0 + vc1 * n1 + vc2 * n2
+        vt0 = vc0 - vn * n0
+        vt1 = vc1 - vn * n1
+        vt2 = vc2 - vn * n2
+        # rotate the stored shear force into the current tangent plane, keeping its magnitude
+        s0 = shear[k, 0]
+        s1 = shear[k, 1]
+        s2 = shear[k, 2] if dim == 3 else 0.0
+        old2 = s0 * s0 + s1 * s1 + s2 * s2
+        if old2 > 0.0:
+            sn = s0 * n0 + s1 * n1 + s2 * n2
+            s0 -= sn * n0
+            s1 -= sn * n1
+            s2 -= sn * n2
+            new2 = s0 * s0 + s1 * s1 + s2 * s2
+            if new2 > 0.0:
+                f = np.sqrt(old2 / new2)
+                s0 *= f
+                s1 *= f
+                s2 *= f
+        kdt = ks * dt
+        s0 -= kdt * vt0
+        s1 -= kdt * vt1
+        s2 -= kdt * vt2
+        fn = kn * ov
+        lim = mu * fn
+        mag2 = s0 * s0 + s1 * s1 + s2 * s2
+        if mag2 > lim * lim:
+            f = lim / np.sqrt(mag2)
+            s0 *= f
+            s1 *= f
+            s2 *= f
+        shear[k, 0] = s0
+        shear[k, 1] = s1
+        fpair[k, 0] = fn * n0 + s0
+        fpair[k, 1] = fn * n1 + s1
+        if dim == 3:
+            shear[k, 2] = s2
+            fpair[k, 2] = fn * n2 + s2
+            c0 = n1 * s2 - n2 * s1
+            c1 = n2 * s0 - n0 * s2
+            c2 = n0 * s1 - n1 * s0
+            tpi[k, 0] = -ai * c0
+            tpi[k, 1] = -ai * c1
+            tpi[k, 2] = -ai * c2
+            tpj[k, 0] = -aj * c0
+            tpj[k, 1] = -aj * c1
+            tpj[k, 2] = -aj * c2
+        else:
+            cz = n0 * s1 - n1 * s0
+            tpi[k, 0] = -ai * cz
+            tpj[k, 0] = -aj * cz
+        fnp[k] = fn
+
+
+@njit(cache=True)
+def _wall_forces(dim, x, r, box, wcand, fw, kw, wforce, wcount):
+    """Serial: forces of the walls on the candidate particles; totals per wall (N, count)."""
+    for q in range(2 * dim):
+        wforce[q] = 0.0
+        wcount[q] = 0
+    for c in range(wcand.shape[0]):
+        i = wcand[c]
+        for a in range(dim):
+            f = 0.0
+            ov = r[i] - (x[i, a] - box[a, 0])
+            if ov > 0.0:
+                f += kw * ov
+                wforce[2 * a] += kw * ov
+                wcount[2 * a] += 1
+            ov = r[i] - (box[a, 1] - x[i, a])
+            if ov > 0.0:
+                f -= kw * ov
+                wforce[2 * a + 1] += kw * ov
+                wcount[2 * a + 1] += 1
+            fw[i, a] = f
+
+
+@njit(cache=True, parallel=True)
+def _integrate(dim, dt, x, v, w, r, minv, iinv, fext, fw, fpair, tpi, tpj, offs, pidx, damping,
+               x_ref, lim2, vlim, fnet, flags):
+    n = x.shape[0]
+    nrot = w.shape[1]
+    for p in prange(n):
+        f0 = fw[p, 0] + fext[p, 0]
+        f1 = fw[p, 1] + fext[p, 1]
+        f2 = (fw[p, 2] + fext[p, 2]) if dim == 3 else 0.0
+        t0 = 0.0
+        t1 = 0.0
+        t2 = 0.0
+        for q in range(offs[p], offs[p + 1]):
+            k = pidx[q]
+            if k >= 0:
+                f0 += fpair[k, 0]
+                f1 += fpair[k, 1]
+                t0 += tpj[k, 0]
+                if dim == 3:
+                    f2 += fpair[k, 2]
+                    t1 += tpj[k, 1]
+                    t2 += tpj[k, 2]
+            else:
+                k = -1 - k
+                f0 -= fpair[k, 0]
+                f1 -= fpair[k, 1]
+                t0 += tpi[k, 0]
+                if dim == 3:
+                    f2 -= fpair[k, 2]
+                    t1 += tpi[k, 1]
+                    t2 += tpi[k, 2]
+        fnet[p, 0] = f0
+        fnet[p, 1] = f1
+        if dim == 3:
+            fnet[p, 2] = f2
+        # local damping, component-wise, then leapfrog
+        mi = minv[p] * dt
+        dsp = 0.0
+        vv = 0.0
+        for c in range(dim):
+            fc = f0 if c == 0 else (f1 if c == 1 else f2)
+            vc = v[p, c]
+            if vc > 0.0:
+                fc -= damping * abs(fc)
+            elif vc < 0.0:
+                fc += damping * abs(fc)
+            vc += fc * mi
+            v[p, c] = vc
+            x[p, c] += vc * dt
+            dd = x[p, c] - x_ref[p, c]
+            dsp += dd * dd
+            vv += vc * vc
+        ii = iinv[p] * dt
+        for c in range(nrot):
+            tc = t0 if c == 0 else (t1 if c == 1 else t2)
+            wc = w[p, c]
+            if wc > 0.0:
+                tc -= damping * abs(tc)
+            elif wc < 0.0:
+                tc += damping * abs(tc)
+            w[p, c] = wc + tc * ii
+        if dsp > lim2:
+            flags[0] = 1
+        if not (vv <= vlim[p]):  # also catches NaN
+            flags[1] = 1
+
+
+@njit(cache=True)
+def _move_walls(dim, dt, box, wall_mode, wall_target, wall_vel, wforce, wcount, kw, gain, vmax, area):
+    """Update wall velocities (servo) and positions; ``area[q]`` receives each face area."""
+    for q in range(2 * dim):
+        a = q // 2
+        ar = 1.0
+        for b in range(dim):
+            if b != a:
+                ar *= box[b, 1] - box[b, 0]
+        area[q] = ar
+    for q in range(2 * dim):
+        a = q // 2
+        s = q % 2
+        mode = wall_mode[q]
+        if mode == WALL_FIXED:
+            u = 0.0
+        elif mode == WALL_VELOCITY:
+            u = wall_vel[q]
+        else:
+            # inward displacement per step closing a fraction `gain` of the force error through
+            # the springs of the wall's own contacts (PFC's servo)
+            kc = kw * max(wcount[q], 1)
+            u = gain * (wall_target[q] * area[q] - wforce[q]) / (kc * dt)
+            if u > vmax:
+                u = vmax
+            elif u < -vmax:
+                u = -vmax
+            wall_vel[q] = u
+        # u is the inward velocity
+        if s == 0:
+            box[a, 0] += u * dt
+        else:
+            box[a, 1] -= u * dt
+
+
+@njit(cache=True)
+def _run(nsteps, dim, dt, x, v, w, r, minv, iinv, fext, pi, pj, shear, fpair, tpi, tpj, fnp,
+         offs, pidx, wcand, fw, box, box_ref, x_ref, wall_mode, wall_target, wall_vel, kn, ks, mu,
+         kw, damping, gain, vmax, half_skin, vlim, fnet, wforce, wcount, area, box_at_force, flags):
+    """Advance up to ``nsteps`` steps; stop early when a rebuild is due or on blow-up.
+
+    Returns the number of steps done. ``flags[0]``: rebuild due, ``flags[1]``: blow-up.
+    ``wforce``, ``wcount``, ``box_at_force`` hold the wall forces of the last step and the wall
+    positions they were computed at.
+    """
+    flags[0] = 0
+    flags[1] = 0
+    done = 0
+    for _ in range(nsteps):
+        wmove = 0.0
+        for a in range(dim):
+            for s in range(2):
+                dd = abs(box[a, s] - box_ref[a, s])
+                if dd > wmove:
+                    wmove = dd
+        lim = half_skin - wmove
+        if lim <= 0.0:
+            flags[0] = 1
+            break
+        _pair_forces(dim, dt, x, v, w, r, pi, pj, shear, fpair, tpi, tpj, fnp, kn, ks, mu)
+        _wall_forces(dim, x, r, box, wcand, fw, kw, wforce, wcount)
+        for a in range(dim):
+            box_at_force[a, 0] = box[a, 0]
+            box_at_force[a, 1] = box[a, 1]
+        _integrate(dim, dt, x, v, w, r, minv, iinv, fext, fw, fpair, tpi, tpj, offs, pidx, damping,
+                   x_ref, lim * lim, vlim, fnet, flags)
+        _move_walls(dim, dt, box, wall_mode, wall_target, wall_vel, wforce, wcount, kw, gain, vmax, area)
+        done += 1
+        if flags[1] != 0 or flags[0] != 0:
+            break
+    return done
+
+
+@njit(cache=True)
+def _balance(dim, fnet, fnp, fpair, v, w, m, inertia):
+    """Serial sums: (mean |net force|, mean |contact force| over touching pairs, kinetic energy)."""
+    n = fnet.shape[0]
+    s = 0.0
+    ke = 0.0
+    for p in range(n):
+        q = 0.0
+        vv = 0.0
+        for c in range(dim):
+            q += fnet[p, c] * fnet[p, c]
+            vv += v[p, c] * v[p, c]
+        s += np.sqrt(q)
+        ww = 0.0
+        for c in range(w.shape[1]):
+            ww += w[p, c] * w[p, c]
+        ke += 0.5 * (m[p] * vv + inertia[p] * ww)
+    sc = 0.0
+    nc = 0
+    for k in range(fnp.shape[0]):
+        if fnp[k] > 0.0:
+            q = 0.0
+            for c in range(dim):
+                q += fpair[k, c] * fpair[k, c]
+            sc += np.sqrt(q)
+            nc += 1
+    return s / max(n, 1), sc / max(nc, 1), ke

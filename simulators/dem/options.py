@@ -1,0 +1,81 @@
+"""Engine options of the numba DEM (``spec.options`` / ``params.options``) and their defaults.
+
+=====================  =========  ===========================================================
+option                 default    meaning
+=====================  =========  ===========================================================
+``dt_safety``          0.2        time step = dt_safety * min_i sqrt(m_i / k_max),
+                                  k_max = max(Kn, Ks, Kw); the two-body stability limit is
+                                  sqrt(2) in these units
+``dt``                 None       explicit time step, s (overrides ``dt_safety``)
+``mass_scale``         1.0        multiply every mass and inertia by this factor (quasi-static
+                                  runs only: it slows the dynamics, not the statics)
+``neighbour``          "cells"    Verlet list builder: ``"cells"`` (numba) or ``"kdtree"``
+``skin``               0.2        Verlet skin as a fraction of the mean radius
+``threads``            None       numba threads (None: numba's default)
+``servo_gain``         0.5        fraction of a wall's force error closed per step (PFC's alpha)
+``servo_vmax``         0.01       largest servo wall speed, in mean radii per contact time
+                                  sqrt(m/Kn)
+``check_every``        200        steps between convergence checks (fixed: results do not
+                                  depend on wall-clock timing)
+``eq_stress_tol``      1e-3       test re-equilibration: relative wall-stress tolerance
+``eq_unbalanced_tol``  1e-4       test re-equilibration: unbalanced-force ratio
+``eq_max_steps``       400000     test re-equilibration step budget
+``load_time``          40         default loading duration in units of (box side / 2 r_mean)
+                                  contact times; sets the default strain rate
+``samples``            60         stress-strain samples per branch
+=====================  =========  ===========================================================
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from ..errors import SetupError, check_positive, check_range
+
+DEFAULTS: dict[str, Any] = {
+    "dt_safety": 0.2,
+    "dt": None,
+    "mass_scale": 1.0,
+    "neighbour": "cells",
+    "skin": 0.2,
+    "threads": None,
+    "servo_gain": 0.5,
+    "servo_vmax": 0.01,
+    "check_every": 200,
+    "eq_stress_tol": 1e-3,
+    "eq_unbalanced_tol": 1e-4,
+    "eq_max_steps": 400_000,
+    "load_time": 40.0,
+    "samples": 60,
+}
+
+
+def resolve(options: Mapping[str, Any] | None) -> dict[str, Any]:
+    """Defaults updated by ``options``, validated; unknown names are an error listing the valid ones."""
+    opts = dict(DEFAULTS)
+    for k, v in dict(options or {}).items():
+        if k not in DEFAULTS:
+            raise SetupError(f"numba engine option {k!r} is unknown; valid options: {', '.join(DEFAULTS)}")
+        opts[k] = v
+    check_range("dt_safety", opts["dt_safety"], 1e-6, 10.0)
+    if opts["dt"] is not None:
+        check_positive("dt", opts["dt"])
+    check_range("mass_scale", opts["mass_scale"], 1.0, 1e12)
+    if opts["neighbour"] not in ("cells", "kdtree"):
+        raise SetupError(f"neighbour = {opts['neighbour']!r} is unknown; valid: cells, kdtree")
+    check_range("skin", opts["skin"], 1e-3, 2.0)
+    if opts["threads"] is not None:
+        check_range("threads", opts["threads"], 1, 1024)
+        opts["threads"] = int(opts["threads"])
+    check_range("servo_gain", opts["servo_gain"], 1e-4, 1.0)
+    check_positive("servo_vmax", opts["servo_vmax"])
+    check_range("check_every", opts["check_every"], 1, 1e7)
+    opts["check_every"] = int(opts["check_every"])
+    check_positive("eq_stress_tol", opts["eq_stress_tol"])
+    check_positive("eq_unbalanced_tol", opts["eq_unbalanced_tol"])
+    check_range("eq_max_steps", opts["eq_max_steps"], 1, 1e10)
+    opts["eq_max_steps"] = int(opts["eq_max_steps"])
+    check_positive("load_time", opts["load_time"])
+    check_range("samples", opts["samples"], 4, 100000)
+    opts["samples"] = int(opts["samples"])
+    return opts

@@ -1,0 +1,148 @@
+"""The numerical procedure of Qu et al. (2019), Section 3.1-3.2, on a :class:`DEMState`.
+
+* :func:`equilibrate` - servo every wall to an isotropic stress until every wall stress is within
+  a relative tolerance and the unbalanced-force ratio (mean |net force| / mean |contact force|)
+  is small; used both for the compaction (with the initial friction) and for the
+  re-equilibration before a test (with the test's stiffnesses and friction).
+* :func:`load` - the small-strain test: the two axial walls (axis ``dim-1``) move inward at a
+  constant strain rate to the target strain (and back, if unloading), while the lateral walls
+  are either fixed (``fixed_lateral``, Eq. 25) or servo-held at the confining *stress*, i.e. at
+  a force of stress x current face area (``constant_stress``, Eq. 24).
+
+Measures follow :mod:`simulators.results`: axial stress = mean normal force on the two axial
+walls / current face area; strains from wall distances, compression positive.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConvergenceError
+from ..spec import ProgressFn
+from . import _kernels as K
+from .state import DEMState
+
+
+def _noop(stage: str, done: int, total: int) -> None:
+    return None
+
+
+def reference_stress(state: DEMState, stress: float) -> float:
+    """Stress scale for the relative wall-stress tolerance (``stress``, or Kn-based if 0), Pa."""
+    if stress > 0:
+        return stress
+    return 1e-6 * state.kn / (2.0 * float(state.r.mean())) ** (state.dim - 2)
+
+
+def equilibrate(state: DEMState, stress: float, stress_tol: float, unbalanced_tol: float,
+                max_steps: int, check_every: int, stage: str, progress: ProgressFn | None = None,
+                min_steps: int = 0) -> int:
+    """Servo all walls to ``stress`` until in tolerance; return the steps taken.
+
+    Raises
+    ------
+    ConvergenceError
+        If the tolerances are not met within ``max_steps``.
+    """
+    progress = progress or _noop
+    state.wall_mode[:] = K.WALL_SERVO
+    state.wall_target[:] = stress
+    state.wall_vel[:] = 0.0
+    sref = reference_stress(state, stress)
+    done = 0
+    err, ub = math.inf, math.inf
+    while done < max_steps:
+        nstep = min(check_every, max_steps - done)
+        state.run(nstep)
+        done += nstep
+        err = float(np.max(np.abs(state.wall_stress() - stress))) / sref
+        ub, _ = state.balance()
+        progress(stage, done, max_steps)
+        if done >= min_steps and err <= stress_tol and ub <= unbalanced_tol:
+            progress(stage, max_steps, max_steps)
+            return done
+    progress(stage, max_steps, max_steps)
+    raise ConvergenceError(
+        f"{stage}: not in equilibrium after {max_steps} steps (largest relative wall-stress error "
+        f"{err:.3g} > tolerance {stress_tol:g}, or unbalanced-force ratio {ub:.3g} > {unbalanced_tol:g}); "
+        "raise the step budget (max_steps / eq_max_steps) or loosen the tolerances")
+
+
+@dataclass(frozen=True)
+class Curves:
+    """Sampled test curves (compression positive), shape (T,) each."""
+
+    axial_strain: np.ndarray
+    axial_stress: np.ndarray
+    lateral_strain: np.ndarray
+    lateral_stress: np.ndarray
+    n_loading: int
+    steps: int
+    strain_rate: float
+
+
+def default_strain_rate(state: DEMState, strain: float, load_time: float) -> float:
+    """Quasi-static default: load over ``load_time * (L / 2 r_mean)`` contact times, 1/s."""
+    a = state.dim - 1
+    L = float(state.box[a, 1] - state.box[a, 0])
+    t_load = load_time * (L / (2.0 * float(state.r.mean()))) * state.t_contact
+    return strain / t_load
+
+
+def load(state: DEMState, test: str, stress: float, strain: float, rate: float, unload: bool,
+         samples: int, progress: ProgressFn | None = None) -> Curves:
+    """Run the small-strain test ``test`` from the current (equilibrated) state."""
+    progress = progress or _noop
+    dim = state.dim
+    a = dim - 1
+    lat = [b for b in range(dim) if b != a]
+    L0 = state.box_at_force[:, 1] - state.box_at_force[:, 0]
+    u = 0.5 * rate * float(L0[a])
+    for q in range(2 * dim):
+        if q // 2 == a:
+            state.wall_mode[q] = K.WALL_VELOCITY
+            state.wall_vel[q] = u
+        elif test == "constant_stress":
+            state.wall_mode[q] = K.WALL_SERVO
+            state.wall_target[q] = stress
+        else:
+            state.wall_mode[q] = K.WALL_FIXED
+            state.wall_vel[q] = 0.0
+    nload = max(int(math.ceil(strain / rate / state.dt)), samples)
+    every = max(nload // samples, 1)
+    nload = every * samples
+    rec: list[tuple[float, float, float, float]] = []
+
+    def sample() -> None:
+        b = state.box_at_force
+        L = b[:, 1] - b[:, 0]
+        st = state.wforce / state.face_areas(b)
+        rec.append((float((L0[a] - L[a]) / L0[a]),
+                    0.5 * float(st[2 * a] + st[2 * a + 1]),
+                    float(np.mean([(L0[c] - L[c]) / L0[c] for c in lat])),
+                    float(np.mean([0.5 * (st[2 * c] + st[2 * c + 1]) for c in lat]))))
+
+    sample()
+    total = nload * (2 if unload else 1)
+    steps = 0
+    for k in range(samples):
+        state.run(every)
+        steps += every
+        sample()
+        progress(f"{test} load", steps, total)
+    n_loading = len(rec)
+    if unload:
+        for q in (2 * a, 2 * a + 1):
+            state.wall_vel[q] = -u
+        for k in range(samples):
+            state.run(every)
+            steps += every
+            sample()
+            progress(f"{test} unload", steps, total)
+    progress(f"{test} load" if not unload else f"{test} unload", total, total)
+    arr = np.array(rec)
+    return Curves(axial_strain=arr[:, 0], axial_stress=arr[:, 1], lateral_strain=arr[:, 2],
+                  lateral_stress=arr[:, 3], n_loading=n_loading, steps=steps, strain_rate=rate)

@@ -1,0 +1,252 @@
+"""The mutable working state of the numba DEM engine, and its conversions to/from :class:`Packing`.
+
+:class:`DEMState` owns the arrays the kernels of :mod:`._kernels` advance (positions, velocities,
+spins, Verlet pairs with their tangential springs, walls). It is private to one run: the public
+API passes frozen :class:`~simulators.packing.Packing` objects in and out, so an engine holds
+configuration, never history.
+
+Time step: ``dt = dt_safety * min_i sqrt(m_i / k_max)`` with ``k_max = max(Kn, Ks, Kw)``
+(unless ``dt`` is given). For two equal particles the leapfrog is stable up to
+``sqrt(2) sqrt(m/k)``; a dense packing with rotations needs a few times less.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+
+from ..contacts import ContactList
+from ..errors import BlowUpError, SetupError
+from ..packing import Material, Packing
+from . import _kernels as K
+from ._neighbours import build_pairs, csr, merge_history, wall_candidates
+
+log = logging.getLogger(__name__)
+
+
+class DEMState:
+    """Arrays of one running assembly (mutable; private to a run).
+
+    Attributes
+    ----------
+    x, v : ndarray, shape (N, dim)
+        Positions (m) and half-step velocities (m/s).
+    w : ndarray, shape (N, 1) in 2D or (N, 3) in 3D
+        Half-step spins, rad/s.
+    box : ndarray, shape (dim, 2)
+        Wall positions, m.
+    pi, pj, shear : ndarray, shape (M,), (M,), (M, dim)
+        Verlet pairs (sorted, ``i < j``) and their tangential spring forces on ``j``, N.
+    """
+
+    def __init__(self, positions, radii, box, material: Material, opts: dict, *, velocities=None,
+                 spins=None, history=None):
+        self.dim = int(positions.shape[1])
+        self.n = int(positions.shape[0])
+        self.opts = opts
+        self.x = np.array(positions, dtype=np.float64, order="C")
+        self.r = np.array(radii, dtype=np.float64)
+        self.box = np.array(box, dtype=np.float64).reshape(self.dim, 2)
+        nrot = 1 if self.dim == 2 else 3
+        self.v = np.zeros((self.n, self.dim)) if velocities is None else np.array(velocities, np.float64)
+        self.w = np.zeros((self.n, nrot)) if spins is None else np.array(spins, np.float64).reshape(self.n, nrot)
+        vol = math.pi * self.r**2 if self.dim == 2 else 4.0 / 3.0 * math.pi * self.r**3
+        scale = float(opts["mass_scale"])
+        self.mass = material.density * vol * scale
+        self.inertia = (0.5 if self.dim == 2 else 0.4) * self.mass * self.r**2
+        self.minv = 1.0 / self.mass
+        self.iinv = 1.0 / self.inertia
+        self.fext = np.zeros((self.n, self.dim))
+        self.fnet = np.zeros((self.n, self.dim))
+        self.fw = np.zeros((self.n, self.dim))
+        self.wall_mode = np.zeros(2 * self.dim, np.int64)
+        self.wall_target = np.zeros(2 * self.dim)
+        self.wall_vel = np.zeros(2 * self.dim)
+        self.wforce = np.zeros(2 * self.dim)
+        self.wcount = np.zeros(2 * self.dim, np.int64)
+        self.area = np.zeros(2 * self.dim)
+        self.box_at_force = self.box.copy()
+        self.flags = np.zeros(2, np.int64)
+        self.steps = 0
+        self.rebuilds = 0
+        self.skin = float(opts["skin"]) * float(self.r.mean())
+        self.pi = np.zeros(0, np.int64)
+        self.pj = np.zeros(0, np.int64)
+        self.shear = np.zeros((0, self.dim))
+        self.set_material(material)
+        self.rebuild()
+        if history is not None:
+            hi, hj, hs = history
+            self.shear = merge_history(hi, hj, hs, self.pi, self.pj)
+        self.refresh_forces()
+
+    # ------------------------------------------------------------------ set-up
+    @classmethod
+    def from_packing(cls, packing: Packing, material: Material, opts: dict) -> "DEMState":
+        """State of ``packing`` with contact model ``material`` (its shear history kept)."""
+        pairs, shear = packing.contact_pairs, packing.contact_shear
+        keep = pairs[:, 1] >= 0 if len(pairs) else np.zeros(0, bool)
+        hist = None
+        if np.any(keep):
+            p, s = pairs[keep], shear[keep]
+            order = np.lexsort((p[:, 1], p[:, 0]))
+            hist = (np.ascontiguousarray(p[order, 0]), np.ascontiguousarray(p[order, 1]),
+                    np.ascontiguousarray(s[order]))
+        return cls(packing.positions, packing.radii, packing.box, material, opts,
+                   velocities=packing.velocities, spins=packing.spins, history=hist)
+
+    def set_material(self, material: Material) -> None:
+        """Set stiffnesses, friction and damping; recompute the time step.
+
+        Existing shear springs keep their force (the new Ks applies to increments) and are
+        capped at the new Coulomb limit at the next step.
+        """
+        self.material = material
+        self.kn, self.ks, self.mu = float(material.kn), float(material.ks), float(material.friction)
+        self.kw, self.damping = float(material.kw), float(material.damping)
+        if self.opts["dt"] is not None:
+            self.dt = float(self.opts["dt"])
+        else:
+            kmax = max(self.kn, self.ks, self.kw)
+            self.dt = float(self.opts["dt_safety"]) * math.sqrt(float(self.mass.min()) / kmax)
+        self.vlim = (0.1 * self.r / self.dt) ** 2
+        self.t_contact = math.sqrt(float(np.median(self.mass)) / self.kn)
+
+    def rebuild(self) -> None:
+        """Rebuild the Verlet list, keeping the shear history of the pairs still listed."""
+        ni, nj = build_pairs(self.x, self.r, self.skin, self.opts["neighbour"])
+        self.shear = merge_history(self.pi, self.pj, self.shear, ni, nj)
+        self.pi, self.pj = ni, nj
+        m = len(ni)
+        nrot = self.w.shape[1]
+        self.fpair = np.zeros((m, self.dim))
+        self.tpi = np.zeros((m, nrot))
+        self.tpj = np.zeros((m, nrot))
+        self.fnp = np.zeros(m)
+        self.offs, self.pidx = csr(self.n, ni, nj)
+        self.wcand = wall_candidates(self.x, self.r, self.box, self.skin)
+        self.fw[:] = 0.0
+        self.x_ref = self.x.copy()
+        self.box_ref = self.box.copy()
+        self.rebuilds += 1
+
+    # ------------------------------------------------------------------ running
+    def run(self, nsteps: int) -> None:
+        """Advance ``nsteps`` time steps with the current wall modes; rebuild lists as needed.
+
+        Raises
+        ------
+        BlowUpError
+            NaN, a particle moving more than a tenth of its radius in one step, or a particle
+            outside the box.
+        """
+        left = int(nsteps)
+        while left > 0:
+            done = K._run(left, self.dim, self.dt, self.x, self.v, self.w, self.r, self.minv, self.iinv,
+                          self.fext, self.pi, self.pj, self.shear, self.fpair, self.tpi, self.tpj,
+                          self.fnp, self.offs, self.pidx, self.wcand, self.fw, self.box, self.box_ref,
+                          self.x_ref, self.wall_mode, self.wall_target, self.wall_vel, self.kn, self.ks,
+                          self.mu, self.kw, self.damping, float(self.opts["servo_gain"]), self.vmax,
+                          0.5 * self.skin, self.vlim, self.fnet, self.wforce, self.wcount, self.area,
+                          self.box_at_force, self.flags)
+            left -= done
+            self.steps += done
+            if self.flags[1]:
+                self._blowup("a particle moved more than a tenth of its radius in one step "
+                             "(or its velocity is NaN)")
+            if self.flags[0]:
+                self.rebuild()
+        self._check_box()
+
+    @property
+    def vmax(self) -> float:
+        """Largest servo wall speed, m/s."""
+        return float(self.opts["servo_vmax"]) * float(self.r.mean()) / self.t_contact
+
+    def _check_box(self) -> None:
+        if not np.all(np.isfinite(self.x)) or not np.all(np.isfinite(self.box)):
+            self._blowup("positions or walls became NaN")
+        for a in range(self.dim):
+            if np.any(self.x[:, a] < self.box[a, 0] - self.r) or np.any(self.x[:, a] > self.box[a, 1] + self.r):
+                self._blowup(f"a particle left the box through a wall normal to axis {a}")
+        if np.any(self.box[:, 1] - self.box[:, 0] <= 0):
+            self._blowup("two opposite walls crossed")
+
+    def _blowup(self, what: str) -> None:
+        raise BlowUpError(
+            f"the integration diverged after {self.steps} steps: {what}; dt = {self.dt:.3g} s "
+            f"(dt_safety = {self.opts['dt_safety']}); use a smaller timestep (option dt_safety, "
+            f"e.g. {float(self.opts['dt_safety']) / 4:g}) or a larger mass_scale")
+
+    def refresh_forces(self) -> None:
+        """Evaluate contact and wall forces at the current positions without moving anything."""
+        K._pair_forces(self.dim, 0.0, self.x, self.v, self.w, self.r, self.pi, self.pj, self.shear,
+                       self.fpair, self.tpi, self.tpj, self.fnp, self.kn, self.ks, self.mu)
+        K._wall_forces(self.dim, self.x, self.r, self.box, self.wcand, self.fw, self.kw, self.wforce,
+                       self.wcount)
+        self.box_at_force[:] = self.box
+        net = self.fw + self.fext
+        np.add.at(net, self.pj, self.fpair)
+        np.add.at(net, self.pi, -self.fpair)
+        self.fnet[:] = net
+
+    # ------------------------------------------------------------------ measures
+    def face_areas(self, box: np.ndarray | None = None) -> np.ndarray:
+        """Area of each wall face (2D: length x unit thickness), shape (2*dim,)."""
+        b = self.box if box is None else box
+        L = b[:, 1] - b[:, 0]
+        return np.array([np.prod(np.delete(L, q // 2)) for q in range(2 * self.dim)])
+
+    def wall_stress(self) -> np.ndarray:
+        """Normal stress on each wall at the last force evaluation, Pa, shape (2*dim,)."""
+        return self.wforce / self.face_areas(self.box_at_force)
+
+    def balance(self) -> tuple[float, float]:
+        """(unbalanced-force ratio, kinetic energy J) at the last step."""
+        fnet, fc, ke = K._balance(self.dim, self.fnet, self.fnp, self.fpair, self.v, self.w, self.mass,
+                                  self.inertia)
+        return (fnet / fc if fc > 0 else (0.0 if fnet == 0 else math.inf)), ke
+
+    def elastic_energy(self) -> float:
+        """Energy stored in the normal, shear and wall springs, J."""
+        e = 0.5 * float(np.sum(self.fnp**2)) / self.kn
+        if self.ks > 0:
+            e += 0.5 * float(np.sum(self.shear**2)) / self.ks
+        ow = self.r[:, None] - np.concatenate(
+            [np.stack([self.x[:, a] - self.box[a, 0], self.box[a, 1] - self.x[:, a]], axis=1)
+             for a in range(self.dim)], axis=1)
+        return e + 0.5 * self.kw * float(np.sum(np.clip(ow, 0, None) ** 2))
+
+    def contact_list(self) -> ContactList:
+        """Force-carrying particle-particle contacts at the last force evaluation."""
+        on = self.fnp > 0
+        i, j = self.pi[on], self.pj[on]
+        return ContactList(i=i.copy(), j=j.copy(), branch=self.x[j] - self.x[i],
+                           normal_force=self.fnp[on].copy(), shear_force=self.shear[on].copy())
+
+    def to_packing(self, stress: float, meta: dict, material: Material | None = None) -> Packing:
+        """Frozen snapshot with the whole state (contact history includes wall contacts)."""
+        on = self.fnp > 0
+        pairs = [np.stack([self.pi[on], self.pj[on]], axis=1)]
+        shear = [self.shear[on]]
+        for a in range(self.dim):
+            for s in range(2):
+                gap = (self.x[:, a] - self.box[a, 0]) if s == 0 else (self.box[a, 1] - self.x[:, a])
+                idx = np.flatnonzero(self.r - gap > 0)
+                pairs.append(np.stack([idx, np.full(len(idx), -1 - (2 * a + s))], axis=1))
+                shear.append(np.zeros((len(idx), self.dim)))
+        scale = float(self.opts["mass_scale"])
+        if scale != 1.0:
+            meta = dict(meta, mass_scale=scale)
+        return Packing(positions=self.x.copy(), radii=self.r.copy(), box=self.box.copy(),
+                       material=material or self.material, stress=stress, velocities=self.v.copy(),
+                       spins=self.w.copy(), contact_pairs=np.concatenate(pairs).astype(np.int64),
+                       contact_shear=np.concatenate(shear), meta=meta)
+
+
+def check_material(material: Material) -> None:
+    """Raise :class:`SetupError` for a material the engine cannot run."""
+    if material.kn <= 0:
+        raise SetupError(f"kn = {material.kn!r} must be positive")
