@@ -1,0 +1,144 @@
+"""``linear``: the exact small-strain response of a packing as a simulator plugin.
+
+Each test is one sparse solve (:func:`simulators.linear.walltest.wall_response`). The response
+is linear, so the "curve" of a :class:`~simulators.results.TestResult` is the exact tangent
+response sampled at ``SAMPLES`` strains from 0 to ``params.strain`` (and back if
+``params.unload``): :func:`~simulators.results.fit_slope` returns the exact slope, the unloading
+slope equals it and ``steps == 0``. The packing is not moved; its contact forces (computed with
+the stiffnesses it was compacted with) are the prestress, scaled to ``params.stress`` if given
+(see :mod:`simulators.linear.network`).
+
+Options (``params.options``)
+----------------------------
+``solver``: ``"splu"`` (default), ``"spsolve"`` or ``"splu-colamd"``;
+``geometric``, ``follower``, ``current_area``: bools (default True) switching the prestress terms
+of :class:`~simulators.linear.walltest.PrestressTerms`, to measure their size.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+
+from ..contacts import ContactList, packing_stats
+from ..errors import SetupError
+from ..interface import Simulator
+from ..packing import Packing
+from ..results import TestResult
+from ..spec import TESTS, ProgressFn, TestParams
+from .network import network_from_packing
+from .solve import METHODS
+from .walltest import PrestressTerms, wall_response
+
+log = logging.getLogger(__name__)
+
+#: Strain samples of the reported loading curve.
+SAMPLES = 5
+
+_OPTIONS = ("solver", "geometric", "follower", "current_area")
+
+
+def _options(params: TestParams) -> tuple[str, PrestressTerms]:
+    opts = dict(params.options)
+    unknown = sorted(set(opts) - set(_OPTIONS))
+    if unknown:
+        raise SetupError(f"unknown option(s) {', '.join(unknown)} for simulator 'linear'; "
+                         f"valid: {', '.join(_OPTIONS)}")
+    solver = opts.get("solver", "splu")
+    if solver not in METHODS:
+        raise SetupError(f"solver = {solver!r} is unknown; valid: {', '.join(METHODS)}")
+    flags = {}
+    for k in ("geometric", "follower", "current_area"):
+        v = opts.get(k, True)
+        if not isinstance(v, (bool, np.bool_)):
+            raise SetupError(f"option {k} = {v!r} must be true or false")
+        flags[k] = bool(v)
+    return solver, PrestressTerms(**flags)
+
+
+class LinearResponse(Simulator):
+    """Exact quasi-static small-strain tests by one sparse solve (no time stepping)."""
+
+    name = "linear"
+    version = "1"
+    dims = (2, 3)
+    tests = TESTS
+    can_pack = False
+
+    def run_test(self, packing: Packing, test: str, params: TestParams,
+                 progress: ProgressFn | None = None) -> TestResult:
+        """Solve ``test`` on ``packing`` with the stiffnesses of ``params``.
+
+        Raises
+        ------
+        UnsupportedError
+            Unknown test or dimension.
+        SetupError
+            Bad options, or a stress requested of an unstressed packing.
+        RunError
+            A singular system (an unjammed packing).
+        """
+        self.check_dim(packing.dim)
+        self.check_test(test)
+        solver, terms = _options(params)
+        t0 = time.perf_counter()
+        if progress:
+            progress(f"linear {test}", 0, 1)
+        net = network_from_packing(packing)
+        scale = 1.0
+        confining = packing.stress if params.stress is None else params.stress
+        if params.stress is not None and params.stress != packing.stress:
+            if packing.stress <= 0:
+                raise SetupError(f"stress = {params.stress!r} was requested but the packing has "
+                                 "stress 0, so its forces cannot be scaled; compact it first")
+            scale = params.stress / packing.stress
+            net = net.scaled(scale)
+        kw = params.kn if params.wall_kn is None else params.wall_kn
+        r = wall_response(net, test, params.kn, params.ks, kw, confining, terms, solver)
+
+        eps = np.linspace(0.0, params.strain, SAMPLES)
+        if params.unload:
+            eps = np.concatenate([eps, eps[-2::-1]])
+        axial = r.axial_stress0 + r.slope * eps
+        lat_strain = -r.lateral_ratio * eps
+        lat_stress = r.lateral_stress0 + r.lateral_slope * eps
+
+        # forces at the peak strain: how many contacts would slide (the linear model ignores it)
+        fn_end = net.fn + params.strain * r.dfn
+        ft_end = np.linalg.norm(net.shear + params.strain * r.dft, axis=1)
+        sliding = int(np.count_nonzero(ft_end > params.friction * np.maximum(fn_end, 0.0)))
+        opened = int(np.count_nonzero(fn_end <= 0))
+
+        contacts = ContactList(i=net.i, j=net.j, branch=net.branch, normal_force=net.fn,
+                               shear_force=net.shear)
+        stats = packing_stats(packing, contacts)
+        wall = time.perf_counter() - t0
+        if progress:
+            progress(f"linear {test}", 1, 1)
+        extra = {
+            "removed_particles": r.n_removed,
+            "floating_rotations": r.n_floating,
+            "unknowns": r.n_unknowns,
+            "contacts_used": int(net.m),
+            "solver": r.solve.get("method"),
+            "solve_seconds": float(r.solve.get("seconds", 0.0)),
+            "residual": float(r.solve.get("residual", 0.0)),
+            "regularised": bool(r.solve.get("regularised", False)),
+            "force_scale": float(scale),
+            "compaction_kn": float(packing.material.kn),
+            "prestress_terms": {"geometric": terms.geometric, "follower": terms.follower,
+                                "current_area": terms.current_area},
+            "sliding_at_strain": sliding,
+            "opening_at_strain": opened,
+            "lateral_rates": [float(v) for v in r.lateral_rates],
+        }
+        log.info("linear %s: slope %.6g Pa, lateral ratio %.5f, %d removed, %d unknowns, %.3f s",
+                 test, r.slope, r.lateral_ratio, r.n_removed, r.n_unknowns, wall)
+        return TestResult(
+            test=test, dim=packing.dim, axial_strain=eps, axial_stress=axial,
+            lateral_strain=lat_strain, lateral_stress=lat_stress, n_loading=SAMPLES,
+            slope=float(r.slope), lateral_ratio=float(r.lateral_ratio), slope_unload=float(r.slope),
+            returned=True, stats=stats, contacts=contacts, steps=0, wall_time=wall,
+            engine=self.name, extra=extra)

@@ -1,0 +1,165 @@
+"""Rattlers and floating rotations: what is taken out before the solve, and why it is exact.
+
+Two kinds of zero modes make the stiffness matrix singular:
+
+* **Floating rotations.** The rotation ``w`` of a particle enters only through ``w . (n x t_k)``
+  of its contacts, i.e. through ``(I - n n^T) w`` (3D). A rotation about a line through every
+  contact normal (one contact, or collinear contacts), or any rotation of a particle touching only
+  frictionless walls (or with ``Ks = 0``), stores no energy and couples to nothing. The
+  per-particle rotation block ``sum_c (I - n_c n_c^T)`` is diagonalised; its null directions are
+  fixed at zero. That changes no other displacement (their rows and columns are exactly zero).
+* **Rattlers.** A particle that its contacts cannot hold even with every neighbour fixed (no
+  contact, a single contact, a particle rolling on a frictionless wall...) has a singular or
+  indefinite local block ``K_pp`` (its translations and remaining rotations). Such particles are
+  removed with their contacts, repeatedly, since removing one may release a neighbour. Finally
+  only clusters of the contact graph that are held in every direction remain: in a box, those that
+  touch walls normal to every axis (the walls are frictionless, so nothing else stops a sliding
+  cluster); in a periodic cell, the largest cluster.
+
+The forces of removed contacts are unbalanced by the removal, but a rattler in equilibrium
+carries (next to) no force, so the removal changes the response by that (tiny) amount.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from .assembly import contact_rows, nrot_of, tangent_basis
+from .network import ContactNetwork
+
+#: Relative eigenvalue below which a rotation floats or a particle is not held.
+TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Held:
+    """What survives the stability filter.
+
+    Attributes
+    ----------
+    particles : ndarray of bool, shape (N,)
+        Particles kept.
+    contacts : ndarray of bool, shape (M,)
+        Particle-particle contacts kept (both particles kept).
+    walls : ndarray of bool, shape (W,)
+        Wall contacts kept.
+    rot_basis : ndarray, shape (N, nrot, nrot)
+        Rotation basis per particle (columns); floating directions are zero columns.
+    floating : ndarray of bool, shape (N, nrot)
+        Rotation DOFs fixed at zero (floating, or of a removed particle).
+    n_removed : int
+        Particles removed (rattlers and unheld clusters).
+    n_floating : int
+        Floating rotation directions of kept particles.
+    """
+
+    particles: np.ndarray
+    contacts: np.ndarray
+    walls: np.ndarray
+    rot_basis: np.ndarray
+    floating: np.ndarray
+    n_removed: int
+    n_floating: int
+
+
+def rotation_basis(net: ContactNetwork, contacts: np.ndarray, ks: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per-particle rotation eigenbasis and its floating directions.
+
+    Returns
+    -------
+    basis : ndarray, shape (N, nrot, nrot)
+    floating : ndarray of bool, shape (N, nrot)
+    """
+    dim, N = net.dim, net.n
+    nr = nrot_of(dim)
+    i, j = net.i[contacts], net.j[contacts]
+    if dim == 2:
+        cnt = np.bincount(i, minlength=N) + np.bincount(j, minlength=N)
+        floating = ((cnt == 0) | (ks <= 0))[:, None]
+        basis = np.where(floating[:, :, None], 0.0, 1.0)
+        return basis, floating
+    n = net.normals[contacts]
+    P = np.eye(3)[None] - n[:, :, None] * n[:, None, :]
+    block = np.zeros((N, 3, 3))
+    np.add.at(block, i, P)
+    np.add.at(block, j, P)
+    lam, vec = np.linalg.eigh(block)
+    floating = (lam < TOL * np.maximum(lam[:, -1:], 1.0)) | (ks <= 0)
+    basis = vec * (~floating)[:, None, :]
+    return basis, floating
+
+
+def _local_blocks(net: ContactNetwork, contacts, walls, kn, ks, kw, basis, floating, geometric, fill):
+    """Per-particle blocks ``K_pp`` over (translations, rotations / radius), shape (N, ndp, ndp)."""
+    dim, N = net.dim, net.n
+    nr = nrot_of(dim)
+    ndp = dim + nr
+    K = np.zeros((N, ndp, ndp))
+    sub = net.subset(contacts, walls)
+    rows = contact_rows(sub, kn, ks, basis, geometric)
+    kl = np.einsum("era,er,erb->eab", rows.coef, rows.weight, rows.coef)
+    np.add.at(K, sub.i, kl[:, :ndp, :ndp])
+    np.add.at(K, sub.j, kl[:, ndp:, ndp:])
+    a = sub.wall_w // 2
+    np.add.at(K, (sub.wall_p, a, a), kw)
+    s = np.concatenate([np.ones((N, dim)), 1.0 / net.radii[:, None] * np.ones((N, nr))], axis=1)
+    K *= s[:, :, None] * s[:, None, :]
+    fl = np.concatenate([np.zeros((N, dim), bool), floating], axis=1)
+    K[fl[:, :, None] & np.eye(ndp, dtype=bool)[None]] = fill  # fixed DOFs: a stiff diagonal
+    return K
+
+
+def held_subset(net: ContactNetwork, kn: float, ks: float, kw: float, geometric: bool = True) -> Held:
+    """Remove rattlers and fix floating rotations of ``net`` (see the module docstring).
+
+    Parameters
+    ----------
+    kn, ks, kw : float
+        Stiffnesses of the test, N/m (``kw`` is ignored in a periodic cell).
+    geometric : bool
+        Whether the geometric stiffness is part of the problem (it can destabilise a particle).
+    """
+    N = net.n
+    dim = net.dim
+    keep = np.ones(N, bool)
+    kmax = max(kn, ks, kw if not net.periodic else 0.0)
+    scale = kmax * TOL * 1e3
+    while True:
+        contacts = keep[net.i] & keep[net.j]
+        walls = keep[net.wall_p]
+        basis, floating = rotation_basis(net, contacts, ks)
+        K = _local_blocks(net, contacts, walls, kn, ks, kw, basis, floating, geometric, kmax)
+        lam = np.linalg.eigvalsh(K)[:, 0]
+        bad = keep & (lam < scale)
+        if not bad.any():
+            break
+        keep &= ~bad
+    # clusters held in every direction
+    contacts = keep[net.i] & keep[net.j]
+    g = sp.coo_matrix((np.ones(int(contacts.sum())), (net.i[contacts], net.j[contacts])), shape=(N, N))
+    ncomp, label = connected_components(g, directed=False)
+    if net.periodic:
+        sizes = np.bincount(label[keep], minlength=ncomp)
+        good = np.zeros(ncomp, bool)
+        if keep.any():
+            good[np.argmax(sizes)] = True
+    else:
+        walls = keep[net.wall_p]
+        touched = np.zeros((ncomp, dim), bool)
+        touched[label[net.wall_p[walls]], net.wall_w[walls] // 2] = True
+        good = touched.all(axis=1)
+    keep &= good[label]
+    contacts = keep[net.i] & keep[net.j]
+    walls = keep[net.wall_p]
+    basis, floating = rotation_basis(net, contacts, ks)
+    floating = floating | ~keep[:, None]
+    basis = basis * keep[:, None, None]
+    return Held(particles=keep, contacts=contacts, walls=walls, rot_basis=basis, floating=floating,
+                n_removed=int(N - keep.sum()), n_floating=int(floating[keep].sum()))
+
+
+__all__ = ["Held", "held_subset", "rotation_basis", "tangent_basis"]
