@@ -126,12 +126,17 @@ def run_calibration(s: Settings, sim: Simulator, rundir: RunDirectory | None = N
     on_evaluation : callable or None
         ``(Evaluation, ElasticResult or None, cached: bool)`` after each evaluation.
     """
+    if rundir is not None and not rundir.config_file.exists():
+        rundir.create({"settings": s.as_dict()})
     prep = prepare(s, sim, rundir, progress)
     cache = {}
     if rundir is not None:
         cache = {(h.kn, h.ks): h for h in rundir.read_history()}
 
+    hist: list[Evaluation] = []
+
     def record(ev: Evaluation, res, cached: bool) -> None:
+        hist.append(ev)
         if rundir is not None and not cached:
             rundir.append(ev)
         if on_evaluation:
@@ -140,15 +145,13 @@ def run_calibration(s: Settings, sim: Simulator, rundir: RunDirectory | None = N
     ev = DemEvaluator(simulator=sim, target=prep.target, mode=s.mode, test=prep.test, packing=prep.packing,
                       spec=prep.spec, progress=progress, cache=cache, on_result=record)
     k0 = (prep.guess["kn"], prep.guess["ks"])
-    hist: list[Evaluation] = []
     try:
         if s.method == "paper":
             res = paper_descent(ev, k0, alpha=(s.alpha_n, s.alpha_s), eta=(s.eta_n, s.eta_s), tol=s.tol,
-                                max_evals=s.max_evals, callback=hist.append)
+                                max_evals=s.max_evals)
         else:
             model = _kinematic_model(s, prep)
-            res = scaled_solve(ev, k0, prep.target, model, tol=s.tol, max_evals=s.max_evals,
-                               callback=hist.append)
+            res = scaled_solve(ev, k0, prep.target, model, tol=s.tol, max_evals=s.max_evals)
     except KeyboardInterrupt:
         from .result import finish
 

@@ -94,8 +94,10 @@ _PAPER_COMMON = dict(method="paper", mode="recompact", convention="paper", guess
                      estimate="parameter", initial_friction=0.1, stress=1e6, E=1e7, max_evals=12)
 
 PRESETS: dict[str, dict] = {
+    # A small 2D case; like the paper it starts from the intrinsic-convention guess (Ks/Kn = 1/3
+    # at nu = 0.2), which is closer to the DEM answer than the paper-convention one.
     "default": dict(dim=2, n=600, radius=0.1, E=1e7, nu=0.2, method="scaled", mode="retest",
-                    estimate="packing"),
+                    estimate="packing", guess_convention="intrinsic"),
     # Case 1: 1833 monodisperse discs r = 0.1 m, E and nu, Table 3.
     "paper-1": dict(_PAPER_COMMON, dim=2, n=1833, radius=0.1, nu=0.2, beta1=0.5, beta2=0.5,
                     alpha_n=0.22, alpha_s=0.22, eta_n=1e-3, eta_s=1e-3,
