@@ -1,0 +1,161 @@
+"""The linear contact law, wall contacts and local damping of the pymunk engine (pure numpy).
+
+Contact law (linear, as in PFC's linear model; Section 3.1 of Qu et al. 2019 uses it)
+--------------------------------------------------------------------------------------
+For a candidate pair ``(i, j)`` with branch ``d = x_j - x_i``, distance ``|d|``, unit normal
+``n = d / |d|`` and overlap ``delta = r_i + r_j - |d|``:
+
+* normal force on ``j``: ``F_n n`` with ``F_n = Kn * delta`` if ``delta > 0`` (compression only);
+* tangential direction ``t = (-n_y, n_x)``; the tangential spring force on ``j`` is stored as the
+  *scalar* ``f_s`` along ``t``. Because ``t`` is built from the current normal, the stored force
+  turns exactly with the contact plane (the 2D form of "rotated with the contact plane");
+* incremental update ``f_s <- f_s - Ks * (v_c . t) dt`` with the relative tangential velocity of
+  the contact point of ``j`` with respect to that of ``i``,
+  ``v_c . t = (v_j - v_i) . t - a_j w_j - a_i w_i``, contact arms ``a = r - delta/2`` (the contact
+  point sits in the middle of the overlap);
+* Coulomb cap ``|f_s| <= mu F_n``; a pair that stops overlapping loses its history;
+* torques ``-a_i f_s`` on ``i`` and ``-a_j f_s`` on ``j`` (work-conjugate to ``v_c . t``).
+
+Walls are rigid, frictionless planes with normal stiffness ``Kw``: a disc overlapping wall ``w``
+by ``r - |x_a - wall|`` is pushed back with ``Kw * overlap``.
+
+Local non-viscous damping (PFC, YADE): every translational and rotational component of the
+resultant is reduced by ``alpha |F|`` against the current velocity, ``F - alpha |F| sign(v)``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+
+class PairForces(NamedTuple):
+    """Result of :func:`pair_forces` for M candidate pairs and N particles.
+
+    Attributes
+    ----------
+    force : ndarray, shape (N, 2)
+        Resultant pair force on every particle, N.
+    torque : ndarray, shape (N,)
+        Resultant pair torque, N m.
+    fn : ndarray, shape (M,)
+        Normal force (0 for non-overlapping candidates), N.
+    fs : ndarray, shape (M,)
+        Updated tangential spring force on ``j`` along ``t`` (the new history), N.
+    normal : ndarray, shape (M, 2)
+        Unit normals ``n`` from ``i`` to ``j``.
+    touching : ndarray of bool, shape (M,)
+        Overlapping candidates.
+    """
+
+    force: np.ndarray
+    torque: np.ndarray
+    fn: np.ndarray
+    fs: np.ndarray
+    normal: np.ndarray
+    touching: np.ndarray
+
+
+def pair_forces(x: np.ndarray, v: np.ndarray, w: np.ndarray, radii: np.ndarray,
+                ci: np.ndarray, cj: np.ndarray, fs_old: np.ndarray,
+                kn: float, ks: float, mu: float, dt: float) -> PairForces:
+    """Linear contact forces over a candidate pair list (module docstring).
+
+    Parameters
+    ----------
+    x : ndarray, shape (N, 2)
+        Positions at which forces are evaluated, m.
+    v : ndarray, shape (N, 2)
+        Velocities that carried the particles to ``x`` during the last step, m/s.
+    w : ndarray, shape (N,)
+        Angular velocities over the same step, rad/s.
+    radii : ndarray, shape (N,)
+        m.
+    ci, cj : ndarray of int64, shape (M,)
+        Candidate pairs, ``ci < cj``.
+    fs_old : ndarray, shape (M,)
+        Tangential spring forces of the candidates before this step, N.
+    kn, ks : float
+        Contact stiffnesses, N/m.
+    mu : float
+        Friction coefficient.
+    dt : float
+        Timestep, s.
+    """
+    n = len(radii)
+    xs, ys = x[:, 0], x[:, 1]
+    dx = xs.take(cj) - xs.take(ci)
+    dy = ys.take(cj) - ys.take(ci)
+    dist = np.sqrt(dx * dx + dy * dy)
+    nx, ny = dx / dist, dy / dist
+    ri, rj = radii.take(ci), radii.take(cj)
+    overlap = ri + rj - dist
+    touching = overlap > 0.0
+    fn = np.where(touching, kn * overlap, 0.0)
+    ai = ri - 0.5 * overlap
+    aj = rj - 0.5 * overlap
+    vx, vy = v[:, 0], v[:, 1]
+    # t = (-ny, nx)
+    vt = (ny * (vx.take(ci) - vx.take(cj)) + nx * (vy.take(cj) - vy.take(ci))
+          - aj * w.take(cj) - ai * w.take(ci))
+    cap = mu * fn
+    fs = np.where(touching, np.clip(fs_old - ks * dt * vt, -cap, cap), 0.0)
+    fx = fn * nx - fs * ny
+    fy = fn * ny + fs * nx
+    force = np.empty((n, 2))
+    force[:, 0] = np.bincount(cj, fx, n) - np.bincount(ci, fx, n)
+    force[:, 1] = np.bincount(cj, fy, n) - np.bincount(ci, fy, n)
+    torque = -(np.bincount(ci, fs * ai, n) + np.bincount(cj, fs * aj, n))
+    nrm = np.column_stack([nx, ny])
+    return PairForces(force, torque, fn, fs, nrm, touching)
+
+
+def wall_overlap(x: np.ndarray, radii: np.ndarray, box: np.ndarray) -> np.ndarray:
+    """Overlap of every disc with every wall ``w = 2a + s``, m, shape (N, 4); <= 0: no contact."""
+    out = np.empty((len(radii), 4))
+    out[:, 0] = radii - (x[:, 0] - box[0, 0])
+    out[:, 1] = radii - (box[0, 1] - x[:, 0])
+    out[:, 2] = radii - (x[:, 1] - box[1, 0])
+    out[:, 3] = radii - (box[1, 1] - x[:, 1])
+    return out
+
+
+def wall_forces(x: np.ndarray, radii: np.ndarray, box: np.ndarray,
+                kw: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Forces of the four frictionless walls.
+
+    Returns
+    -------
+    force : ndarray, shape (N, 2)
+        Wall force on every disc, N.
+    wall_force : ndarray, shape (4,)
+        Total normal force each wall carries (compression positive), N.
+    n_contacts : ndarray of int64, shape (4,)
+        Discs touching each wall.
+    """
+    ov = wall_overlap(x, radii, box)
+    f = np.where(ov > 0.0, kw * ov, 0.0)
+    force = np.empty((len(radii), 2))
+    force[:, 0] = f[:, 0] - f[:, 1]
+    force[:, 1] = f[:, 2] - f[:, 3]
+    return force, f.sum(axis=0), np.count_nonzero(ov > 0.0, axis=0)
+
+
+def local_damping(force: np.ndarray, velocity: np.ndarray, alpha: float) -> np.ndarray:
+    """``force - alpha |force| sign(velocity)``, component by component (any shape)."""
+    if alpha == 0.0:
+        return force
+    return force - alpha * np.abs(force) * np.sign(velocity)
+
+
+def critical_timestep(masses: np.ndarray, radii: np.ndarray, k_max: float) -> float:
+    """Timestep scale ``sqrt(m_min / k_max)``, s.
+
+    A dense 2D assembly with coordination ~4 is stable under leapfrog for ``dt`` below about
+    ``0.5 sqrt(m / k)`` (rotational modes of discs, ``I = m r^2 / 2``, are the stiffest); the
+    engine multiplies this scale by a safety factor (default 0.2).
+    """
+    del radii  # the disc inertia m r^2/2 is already accounted for by the 0.5 above
+    return float(math.sqrt(float(np.min(masses)) / k_max))
