@@ -18,7 +18,7 @@ ESTIMATES = ("fit", "packing", "parameter")
 
 #: Packing parameter 1/((1-phi) Nc_bar) implied by the paper's row-0 guesses (Tables 3 and 6)
 #: through the derived Eqs. 29-30 in the ``intrinsic`` 2D convention (see docs/calibration.md).
-PAPER_PACKING_PARAMETER = {2: 0.3400, 3: 0.3187}
+PAPER_PACKING_PARAMETER = {2: 0.34002, 3: 0.31868}
 
 
 @dataclass(frozen=True)
