@@ -94,8 +94,10 @@ def from_intrinsic(E2, nu2, convention: str):
         E = E2 * (1.0 - nu**2)
     else:  # paper: E from Eq. 24, nu from Eq. 27 with n = 1/(1 - nu2^2)
         E = E2
-        with np.errstate(divide="ignore"):
-            nu = poisson_eq27(1.0 / (1.0 - nu2**2))
+        # Eq. 27 at n = 1/(1 - nu2^2) is nu = |nu2| (sqrt(nu2^2 + 8) - |nu2|) / 4 (homog.derivation.
+        # paper_nu_of_nu2); this form keeps full precision near nu2 = 0, where n - 1 ~ nu2^2 underflows.
+        a = np.abs(nu2)
+        nu = np.where(a < 1.0, a * (np.sqrt(a**2 + 8.0) - a) / 4.0, np.nan)
     return _scalar(E), _scalar(nu)
 
 
@@ -119,8 +121,9 @@ def to_intrinsic(E, nu, convention: str):
         nu2 = nu / (1.0 - nu)
         E2 = E / (1.0 - nu**2)
     else:
-        n = ratio_from_poisson_3d(nu)
-        E2, nu2 = E, np.sqrt(1.0 - 1.0 / n)
+        # nu2 = sqrt(1 - 1/n) with n = (1 - nu)/((1 + nu)(1 - 2 nu)) is nu sqrt(2/(1 - nu))
+        # (homog.derivation.paper_nu2), written so that small nu keeps full precision
+        E2, nu2 = E, nu * np.sqrt(2.0 / (1.0 - nu))
     return _scalar(E2), _scalar(nu2)
 
 
