@@ -85,7 +85,7 @@ def lame(sol: Solution, kn, ks, radius, contact_density, dim: int):
 
 
 def elastic(sol: Solution, kn, ks, radius, contact_density, dim: int, convention: str = "paper"):
-    conv = check_convention(convention, dim)
+    conv = check_convention(convention, check_dim(dim))
     lam, mu = lame(sol, kn, ks, radius, contact_density, dim)
     if conv == "plane-strain":
         ratio = np.asarray(ks, dtype=float) / np.asarray(kn, dtype=float)
@@ -99,12 +99,12 @@ def elastic(sol: Solution, kn, ks, radius, contact_density, dim: int, convention
 
 
 def nu_range(sol: Solution, dim: int, convention: str = "paper") -> NuRange:
-    conv = check_convention(convention, dim)
+    conv = check_convention(convention, check_dim(dim))
     return sol.ranges[(dim, conv)]
 
 
 def invert(sol: Solution, E, nu, radius, contact_density, dim: int, convention: str = "paper"):
-    conv = check_convention(convention, dim)
+    conv = check_convention(convention, check_dim(dim))
     c = packing_factor(radius, contact_density, dim)
     E = require_positive("E", E)
     rng = sol.ranges[(dim, conv)]
