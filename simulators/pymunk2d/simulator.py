@@ -18,7 +18,7 @@ Engine options (``PackingSpec.options`` / ``TestParams.options``)
     Fraction of the wall-force error a servo wall removes per step.
 ``servo_max_step`` (2e-3)
     Largest servo wall displacement per step, as a fraction of the smallest radius.
-``load_steps`` (20000)
+``load_steps`` (10000)
     With ``strain_rate=None``: the loading to ``strain`` takes this many steps.
 ``samples`` (100)
     Samples recorded on the loading branch.
@@ -47,7 +47,7 @@ from .world import World
 
 DEFAULTS: dict[str, float] = {
     "dt_factor": 0.2, "skin": 0.2, "servo_gain": 0.5, "servo_max_step": 2e-3,
-    "load_steps": 20000, "samples": 100, "equilibrium_tolerance": 2e-3,
+    "load_steps": 10000, "samples": 100, "equilibrium_tolerance": 2e-3,
     "equilibrium_unbalanced": 1e-4, "equilibrium_steps": 200000,
 }
 
