@@ -81,6 +81,9 @@ class PymunkBodies:
             sids[k] = s.id
         self._motion_index = _native_order(self.motion, mids)
         self._search_index = _native_order(self.search, sids)
+        ident = np.arange(n)
+        self._motion_ident = bool(np.array_equal(self._motion_index, ident))
+        self._search_ident = bool(np.array_equal(self._search_index, ident))
         self._sorted_sids = np.sort(sids)
         self._sid_index = np.argsort(sids)
         self._state_buf = pb.Buffer()
@@ -98,20 +101,27 @@ class PymunkBodies:
         self._state_buf.clear()
         pb.get_space_bodies(self.motion, _STATE, self._state_buf)
         raw = np.frombuffer(self._state_buf.float_buf()).reshape(self.n, 5)
-        out = np.empty_like(raw)
-        out[self._motion_index] = raw
+        if self._motion_ident:
+            out = raw.copy()
+        else:
+            out = np.empty_like(raw)
+            out[self._motion_index] = raw
         return out[:, 0:2], out[:, 2:4], out[:, 4]
 
     def step(self, force: np.ndarray, torque: np.ndarray, dt: float) -> None:
         """Apply ``force`` (N, 2) and ``torque`` (N,) and let pymunk integrate one step ``dt``."""
-        self._load[:, 0:2] = force[self._motion_index]
-        self._load[:, 2] = torque[self._motion_index]
+        if self._motion_ident:
+            self._load[:, 0:2] = force
+            self._load[:, 2] = torque
+        else:
+            self._load[:, 0:2] = force[self._motion_index]
+            self._load[:, 2] = torque[self._motion_index]
         pb.set_space_bodies(self.motion, _LOAD, self._load_buf)
         self.motion.step(dt)
 
     def candidates(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pairs closer than the skin at ``positions`` (N, 2), sorted, ``i < j``, int64."""
-        self._pos[:] = positions[self._search_index]
+        self._pos[:] = positions if self._search_ident else positions[self._search_index]
         pb.set_space_bodies(self.search, pb.BodyFields.POSITION, self._pos_buf)
         self.search.step(self._search_dt)  # bodies have zero velocity: only collision detection
         self._pair_buf.clear()

@@ -44,8 +44,8 @@ class PairForces(NamedTuple):
         Normal force (0 for non-overlapping candidates), N.
     fs : ndarray, shape (M,)
         Updated tangential spring force on ``j`` along ``t`` (the new history), N.
-    normal : ndarray, shape (M, 2)
-        Unit normals ``n`` from ``i`` to ``j``.
+    nx, ny : ndarray, shape (M,)
+        Components of the unit normals ``n`` from ``i`` to ``j``.
     touching : ndarray of bool, shape (M,)
         Overlapping candidates.
     """
@@ -54,12 +54,18 @@ class PairForces(NamedTuple):
     torque: np.ndarray
     fn: np.ndarray
     fs: np.ndarray
-    normal: np.ndarray
+    nx: np.ndarray
+    ny: np.ndarray
     touching: np.ndarray
 
+    @property
+    def normal(self) -> np.ndarray:
+        """Unit normals, shape (M, 2)."""
+        return np.column_stack([self.nx, self.ny])
 
-def pair_forces(x: np.ndarray, v: np.ndarray, w: np.ndarray, radii: np.ndarray,
-                ci: np.ndarray, cj: np.ndarray, fs_old: np.ndarray,
+
+def pair_forces(x: np.ndarray, v: np.ndarray, w: np.ndarray, ci: np.ndarray, cj: np.ndarray,
+                ri: np.ndarray, rj: np.ndarray, fs_old: np.ndarray,
                 kn: float, ks: float, mu: float, dt: float) -> PairForces:
     """Linear contact forces over a candidate pair list (module docstring).
 
@@ -71,10 +77,10 @@ def pair_forces(x: np.ndarray, v: np.ndarray, w: np.ndarray, radii: np.ndarray,
         Velocities that carried the particles to ``x`` during the last step, m/s.
     w : ndarray, shape (N,)
         Angular velocities over the same step, rad/s.
-    radii : ndarray, shape (N,)
-        m.
     ci, cj : ndarray of int64, shape (M,)
         Candidate pairs, ``ci < cj``.
+    ri, rj : ndarray, shape (M,)
+        Their radii, m.
     fs_old : ndarray, shape (M,)
         Tangential spring forces of the candidates before this step, N.
     kn, ks : float
@@ -84,13 +90,12 @@ def pair_forces(x: np.ndarray, v: np.ndarray, w: np.ndarray, radii: np.ndarray,
     dt : float
         Timestep, s.
     """
-    n = len(radii)
+    n = len(x)
     xs, ys = x[:, 0], x[:, 1]
     dx = xs.take(cj) - xs.take(ci)
     dy = ys.take(cj) - ys.take(ci)
     dist = np.sqrt(dx * dx + dy * dy)
     nx, ny = dx / dist, dy / dist
-    ri, rj = radii.take(ci), radii.take(cj)
     overlap = ri + rj - dist
     touching = overlap > 0.0
     fn = np.where(touching, kn * overlap, 0.0)
@@ -108,8 +113,7 @@ def pair_forces(x: np.ndarray, v: np.ndarray, w: np.ndarray, radii: np.ndarray,
     force[:, 0] = np.bincount(cj, fx, n) - np.bincount(ci, fx, n)
     force[:, 1] = np.bincount(cj, fy, n) - np.bincount(ci, fy, n)
     torque = -(np.bincount(ci, fs * ai, n) + np.bincount(cj, fs * aj, n))
-    nrm = np.column_stack([nx, ny])
-    return PairForces(force, torque, fn, fs, nrm, touching)
+    return PairForces(force, torque, fn, fs, nx, ny, touching)
 
 
 def wall_overlap(x: np.ndarray, radii: np.ndarray, box: np.ndarray) -> np.ndarray:

@@ -55,7 +55,7 @@ def servo_to_stress(world: World, stress: float, stress_tol: float, unbalanced_t
     good = 0
     rep = None
     for k in range(1, max_steps + 1):
-        rep = world.step(vel)
+        rep = world.step(vel, measure=k % CHECK_EVERY == 0)
         target = stress * face_lengths(world.box)
         vel = wall_velocity(servo_step(rep.wall_force, target, rep.wall_contacts, kw, gain, max_step),
                             world.dt)
@@ -69,9 +69,10 @@ def servo_to_stress(world: World, stress: float, stress_tol: float, unbalanced_t
             if good >= 2:
                 return k
     s = wall_stresses(world.box, rep.wall_force) if rep is not None else np.zeros(4)
+    unb = rep.unbalanced if rep is not None and rep.unbalanced is not None else float("nan")
     raise ConvergenceError(
         f"{stage}: walls did not reach {stress:g} Pa within max_steps = {max_steps} steps (wall stresses "
-        f"{', '.join(f'{v:.4g}' for v in s)} Pa, unbalanced ratio {rep.unbalanced if rep else float('nan'):.3g}; "
+        f"{', '.join(f'{v:.4g}' for v in s)} Pa, unbalanced ratio {unb:.3g}; "
         f"tolerances {stress_tol:g} and {unbalanced_tol:g}); raise max_steps or loosen the tolerances")
 
 

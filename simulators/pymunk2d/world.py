@@ -45,13 +45,14 @@ class StepReport:
         Normal force carried by each wall ``w = 2a + s``, N.
     wall_contacts : ndarray of int64, shape (4,)
         Discs touching each wall.
-    unbalanced : float
-        mean |net force| / mean |contact force| over discs and contacts (0 if no contacts).
+    unbalanced : float or None
+        mean |net force| / mean |contact force| over discs and contacts (0 if no contacts);
+        only computed when the step was asked to ``measure``.
     """
 
     wall_force: np.ndarray
     wall_contacts: np.ndarray
-    unbalanced: float
+    unbalanced: float | None
 
 
 class World:
@@ -115,17 +116,20 @@ class World:
             hit = old_key[pos] == key
             fs[hit] = old_fs[pos[hit]]
         self.ci, self.cj, self.fs = ci, cj, fs
+        self._ri, self._rj = self.radii[ci], self.radii[cj]
         self._ref = x.copy()
         self.rebuilds += 1
 
     # ------------------------------------------------------------------ one step
-    def step(self, wall_velocity: np.ndarray) -> StepReport:
+    def step(self, wall_velocity: np.ndarray, measure: bool = False) -> StepReport:
         """Advance one timestep.
 
         Parameters
         ----------
         wall_velocity : ndarray, shape (2, 2)
             Velocity of each wall ``box[a, s]`` along axis ``a`` during this step, m/s.
+        measure : bool
+            Also compute the unbalanced-force ratio.
         """
         m, dt = self.material, self.dt
         x, v, w = self.bodies.state()
@@ -137,15 +141,17 @@ class World:
                 raise BlowUpError(f"pymunk engine diverged after {self.steps} steps (NaN positions); "
                                   "use a smaller timestep (options dt_factor)")
             self._rebuild(xn)
-        pf = pair_forces(xn, v, w, self.radii, self.ci, self.cj, self.fs,
+        pf = pair_forces(xn, v, w, self.ci, self.cj, self._ri, self._rj, self.fs,
                          m.kn, m.ks, m.friction, dt)
         fw, wall_force, wall_contacts = wall_forces(xn, self.radii, box, m.kw)
         force = pf.force + fw
-        net = np.sqrt(force[:, 0] ** 2 + force[:, 1] ** 2)
-        cf = np.sqrt(pf.fn**2 + pf.fs**2)[pf.touching]
-        total_c = cf.sum() + wall_force.sum()
-        n_c = cf.size + int(wall_contacts.sum())
-        unbalanced = float(net.mean() / (total_c / n_c)) if n_c and total_c > 0 else 0.0
+        unbalanced = None
+        if measure:
+            net = np.sqrt(force[:, 0] ** 2 + force[:, 1] ** 2)
+            cf = np.sqrt(pf.fn**2 + pf.fs**2)[pf.touching]
+            total_c = cf.sum() + wall_force.sum()
+            n_c = cf.size + int(wall_contacts.sum())
+            unbalanced = float(net.mean() / (total_c / n_c)) if n_c and total_c > 0 else 0.0
         alpha = m.damping
         self.bodies.step(local_damping(force, v, alpha), local_damping(pf.torque, w, alpha), dt)
         self.fs = pf.fs

@@ -16,7 +16,7 @@ def _pair(x, v=None, w=None, fs=0.0, mu=0.5, r=(0.1, 0.1)):
     x = np.asarray(x, float)
     v = np.zeros((2, 2)) if v is None else np.asarray(v, float)
     w = np.zeros(2) if w is None else np.asarray(w, float)
-    return pair_forces(x, v, w, np.asarray(r, float), I0, J0, np.array([fs]), KN, KS, mu, DT)
+    return pair_forces(x, v, w, I0, J0, np.array([r[0]]), np.array([r[1]]), np.array([fs]), KN, KS, mu, DT)
 
 
 def test_normal_force_is_kn_times_overlap_and_opposite():
