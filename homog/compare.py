@@ -60,11 +60,13 @@ def _tidy(e):
     return e.func(*[_tidy(a) for a in e.args])
 
 
+@lru_cache(maxsize=None)
 def _show(expr: sp.Expr, latex: bool = False) -> str:
-    e = _tidy(sp.factor(sp.simplify(expr.subs(rho, c_sym / r**2))))
+    e = _tidy(sp.factor(expr.subs(rho, c_sym / r**2)))
     return sp.latex(e) if latex else sp.sstr(e)
 
 
+@lru_cache(maxsize=None)
 def _agree(a: sp.Expr, b: sp.Expr, points: int = 5, seed: int = 2019) -> tuple[bool, str]:
     """(agree, how) for two expressions in the shared symbols."""
     rng = random.Random(seed)
@@ -75,12 +77,12 @@ def _agree(a: sp.Expr, b: sp.Expr, points: int = 5, seed: int = 2019) -> tuple[b
                 E: rng.uniform(0.5, 2.0), nu: rng.uniform(0.01, 0.2), n: rng.uniform(1.05, 3.0),
                 phi: rng.uniform(0.1, 0.5), Ncbar: rng.uniform(3.0, 8.0)}
         vals = {k: sp.Rational(v).limit_denominator(10**6) for k, v in vals.items()}
-        scale = abs(sp.N(a.subs(vals), 30)) + abs(sp.N(b.subs(vals), 30)) + sp.Float(1e-300)
-        if abs(sp.N(diff.subs(vals), 30)) > 1e-20 * scale:
+        va, vb = (sp.N(x.evalf(30, subs=vals), 30) for x in (a, b))
+        if abs(va - vb) > 1e-20 * (abs(va) + abs(vb) + sp.Float(1e-300)):
             return False, "differs at a random point"
     try:
-        proved = sp.simplify(diff) == 0
-    except Exception:  # pragma: no cover - simplify giving up is not a disagreement
+        proved = sp.cancel(sp.together(diff)) == 0
+    except Exception:  # pragma: no cover - cancel giving up is not a disagreement
         proved = False
     return True, "symbolic" if proved else f"numeric ({points} random points)"
 

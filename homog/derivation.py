@@ -51,12 +51,12 @@ def direction_symbols(dim: int) -> tuple[sp.Symbol, ...]:
 
 
 def on_unit_sphere(expr: sp.Expr, dim: int) -> sp.Expr:
-    """Normal form of a polynomial in ``xi`` modulo ``|xi|^2 = 1`` (eliminates ``xi_d^2``)."""
+    """Normal form of a polynomial in ``xi`` modulo ``|xi|^2 = 1``: ``xi_d^2 -> 1 - sum_{i<d} xi_i^2``."""
     xi = direction_symbols(dim)
-    gens = tuple(reversed(xi))
-    g = sum(x**2 for x in xi) - 1
-    _, rem = sp.reduced(sp.expand(expr), [g], *gens, order="lex")
-    return sp.expand(rem)
+    last = xi[-1]
+    rest = 1 - sum(x**2 for x in xi[:-1])
+    poly = sp.Poly(sp.expand(expr), last)
+    return sp.expand(sum(coef * rest**(p // 2) * last**(p % 2) for (p,), coef in poly.terms()))
 
 
 def symmetrise_minor(C: sp.Array) -> sp.Array:
@@ -79,8 +79,22 @@ def contact_stiffness(dim: int, symmetrised: bool = True) -> sp.Array:
     du_n = (xi.T * du)[0]
     du_s = du - du_n * xi
     U = (Kn * du_n**2 + Ks * (du_s.T * du_s)[0]) / 2
-    C = sp.Array([[[[on_unit_sphere(sp.diff(U, eps[i, j], eps[m, k]), dim) for k in range(dim)]
-                    for m in range(dim)] for j in range(dim)] for i in range(dim)])
+    # U is a quadratic form in the strain components: its Hessian is read off the coefficients
+    flat = list(eps)
+    quad = sp.Poly(sp.expand(U), *flat).as_dict()
+    H = {}
+    for mono, coef in quad.items():
+        idx = [a for a, p in enumerate(mono) for _ in range(p)]
+        a, b = idx
+        H[(a, b)] = H.get((a, b), 0) + (2 * coef if a == b else coef)
+        if a != b:
+            H[(b, a)] = H.get((b, a), 0) + coef
+
+    def comp(i, j, m, k):
+        return on_unit_sphere(H.get((i * dim + j, m * dim + k), 0), dim)
+
+    C = sp.Array([[[[comp(i, j, m, k) for k in range(dim)] for m in range(dim)] for j in range(dim)]
+                  for i in range(dim)])
     return symmetrise_minor(C) if symmetrised else C
 
 
@@ -110,7 +124,7 @@ def direction_average(expr: sp.Expr, dim: int) -> sp.Expr:
 def _is_isotropic(C: sp.Array, lam: sp.Expr, mu: sp.Expr) -> bool:
     d = C.shape[0]
     dl = sp.KroneckerDelta
-    return all(sp.simplify(C[i, j, m, k] - (lam * dl(i, j) * dl(m, k) + mu * (dl(i, m) * dl(j, k) + dl(i, k) * dl(j, m)))) == 0
+    return all(sp.cancel(C[i, j, m, k] - (lam * dl(i, j) * dl(m, k) + mu * (dl(i, m) * dl(j, k) + dl(i, k) * dl(j, m)))) == 0
                for i in range(d) for j in range(d) for m in range(d) for k in range(d))
 
 
@@ -146,9 +160,10 @@ def static_compliance(dim: int) -> sp.Array:
     Ainv = A.inv()
     f = sig * Ainv * (L * xi)                       # V sigma A^-1 l, with A per unit volume
     fn = (xi.T * f)[0]
-    delta = fn / Kn * xi + (f - fn * xi) / Ks
+    a, b = sp.symbols("a_n a_s", positive=True)     # contact compliances 1/Kn, 1/Ks
+    delta = a * fn * xi + b * (f - fn * xi)
     M = sp.Matrix(d, d, lambda i, j: rho * direction_average(sp.expand(delta[i] * L * xi[j]), d))
-    eps = M * Ainv                                  # (sum delta l^T) A^-1, both per unit volume
+    eps = (M * Ainv).subs({a: 1 / Kn, b: 1 / Ks})   # (sum delta l^T) A^-1, both per unit volume
     eps = (eps + eps.T) / 2
     keys = {(i, j): sig[i, j] for i in range(d) for j in range(d)}
     # S_ijab with the symmetric convention: d eps_ij / d sigma_ab, split evenly over (ab) and (ba)
@@ -195,7 +210,7 @@ def _uniaxial(dim: int) -> tuple[sp.Expr, sp.Expr]:
 
 def _sub_lame(expr: sp.Expr, lam: sp.Expr, mu: sp.Expr) -> sp.Expr:
     la, m = sp.symbols("lambda mu", real=True)
-    return sp.factor(sp.simplify(expr.subs({la: lam, m: mu})))
+    return sp.factor(sp.cancel(expr.subs({la: lam, m: mu})))
 
 
 @lru_cache(maxsize=None)
@@ -232,7 +247,7 @@ def elastic(solution: str, dim: int, convention: str = "3d") -> tuple[sp.Expr, s
         return E2, nu2
     if convention == "paper":
         sc, sf = slopes(solution, 2)
-        return E2, sp.simplify(eq27_derived().subs(n, sp.factor(sf / sc)))
+        return E2, sp.together(eq27_derived().subs(n, sp.factor(sf / sc)))
     raise ValueError(f"unknown convention {convention!r}")
 
 
@@ -273,9 +288,9 @@ def inverse(solution: str, dim: int, convention: str = "3d") -> tuple[sp.Expr, s
     nuf = nuf.subs({Kn: kn, Ks: ks})
     # nu fixes the ratio k = ks/kn (a Moebius map), E then fixes kn
     k = sp.Symbol("k", real=True)
-    ksol = sp.solve(sp.Eq(sp.simplify(nuf.subs(ks, k * kn)), nu), k)
+    ksol = sp.solve(sp.Eq(sp.cancel(nuf.subs(ks, k * kn)), nu), k)
     (kval,) = ksol
-    knsol = sp.solve(sp.Eq(sp.simplify(Ef.subs(ks, k * kn).subs(k, kval)), E), kn)
+    knsol = sp.solve(sp.Eq(sp.cancel(Ef.subs(ks, k * kn).subs(k, kval)), E), kn)
     (knval,) = knsol
     knval = sp.factor(knval)
     ksval = sp.factor(kval * knval)
