@@ -10,7 +10,8 @@ the stiffnesses it was compacted with) are the prestress, scaled to ``params.str
 
 Options (``params.options``)
 ----------------------------
-``solver``: ``"splu"`` (default), ``"spsolve"`` or ``"splu-colamd"``;
+``solver``: ``"auto"`` (default), ``"splu"``, ``"spsolve"``, ``"splu-colamd"`` or ``"cg"``
+(see :func:`simulators.linear.solve.solve_symmetric`);
 ``geometric``, ``follower``, ``current_area``: bools (default True) switching the prestress terms
 of :class:`~simulators.linear.walltest.PrestressTerms`, to measure their size.
 """
@@ -46,7 +47,7 @@ def _options(params: TestParams) -> tuple[str, PrestressTerms]:
     if unknown:
         raise SetupError(f"unknown option(s) {', '.join(unknown)} for simulator 'linear'; "
                          f"valid: {', '.join(_OPTIONS)}")
-    solver = opts.get("solver", "splu")
+    solver = opts.get("solver", "auto")
     if solver not in METHODS:
         raise SetupError(f"solver = {solver!r} is unknown; valid: {', '.join(METHODS)}")
     flags = {}

@@ -22,14 +22,20 @@ from ..errors import RunError, SetupError
 log = logging.getLogger(__name__)
 
 #: Solver methods accepted by :func:`solve_symmetric`.
-METHODS = ("splu", "spsolve", "splu-colamd")
+METHODS = ("auto", "splu", "spsolve", "splu-colamd", "cg")
+
+#: Relative residual the conjugate-gradient method iterates to.
+CG_RTOL = 1e-11
+
+#: ``"auto"`` uses SuperLU below this many unknowns in 3D (always in 2D), CG above.
+AUTO_DIRECT_3D = 4000
 
 #: Largest accepted relative residual ``|K x - b| / |b|``.
 RESIDUAL_TOL = 1e-6
 
 
-def solve_symmetric(K: sp.spmatrix, b: np.ndarray, method: str = "splu",
-                    fallback: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
+def solve_symmetric(K: sp.spmatrix, b: np.ndarray, method: str = "auto",
+                    fallback: np.ndarray | None = None, dim: int = 2) -> tuple[np.ndarray, dict]:
     """Solve ``K x = b`` for a symmetric sparse ``K``.
 
     If the factorisation finds ``K`` singular and ``fallback`` is given, ``diag(fallback)`` is
@@ -40,9 +46,14 @@ def solve_symmetric(K: sp.spmatrix, b: np.ndarray, method: str = "splu",
     ----------
     K : sparse matrix, shape (n, n)
     b : ndarray, shape (n,) or (n, k)
-    method : {"splu", "spsolve", "splu-colamd"}
+    method : {"auto", "splu", "spsolve", "splu-colamd", "cg"}
+        ``"cg"``: conjugate gradients with a Jacobi preconditioner to relative residual
+        :data:`CG_RTOL` (3D systems fill in badly under LU); ``"auto"``: ``"splu"`` in 2D and for
+        3D systems of fewer than :data:`AUTO_DIRECT_3D` unknowns, else ``"cg"``.
     fallback : ndarray, shape (n,), optional
         Diagonal regularisation used only if ``K`` is singular.
+    dim : int
+        Spatial dimension (for ``"auto"``).
 
     Returns
     -------
@@ -58,6 +69,8 @@ def solve_symmetric(K: sp.spmatrix, b: np.ndarray, method: str = "splu",
     if method not in METHODS:
         raise SetupError(f"solver = {method!r} is unknown; valid: {', '.join(METHODS)}")
     n = K.shape[0]
+    if method == "auto":
+        method = "splu" if dim == 2 or n < AUTO_DIRECT_3D else "cg"
     if n == 0:
         return np.zeros_like(b), {"method": method, "seconds": 0.0, "residual": 0.0, "regularised": False}
     t0 = time.perf_counter()
@@ -93,6 +106,8 @@ def _factor_solve(A: sp.csc_matrix, b: np.ndarray, method: str) -> np.ndarray:
         return lu.solve(b)
     if method == "splu-colamd":
         return spla.splu(A, permc_spec="COLAMD").solve(b)
+    if method == "cg":
+        return _cg(A, b)
     with warnings.catch_warnings():
         warnings.simplefilter("error", spla.MatrixRankWarning)
         try:
@@ -102,3 +117,22 @@ def _factor_solve(A: sp.csc_matrix, b: np.ndarray, method: str) -> np.ndarray:
     if sp.issparse(x):
         x = x.toarray()
     return x.reshape(b.shape)
+
+
+def _cg(A: sp.csc_matrix, b: np.ndarray) -> np.ndarray:
+    """Jacobi-preconditioned conjugate gradients, column by column."""
+    A = sp.csr_matrix(A)
+    d = A.diagonal()
+    if np.any(d <= 0):
+        raise RuntimeError("non-positive diagonal entry: the matrix is not positive definite")
+    M = sp.diags(1.0 / d)
+    B = b.reshape(len(b), -1)
+    X = np.zeros_like(B)
+    for k in range(B.shape[1]):
+        if not np.any(B[:, k]):
+            continue
+        x, info = spla.cg(A, B[:, k], rtol=CG_RTOL, atol=0.0, maxiter=max(2000, 4 * A.shape[0]), M=M)
+        if info != 0:
+            raise RuntimeError(f"conjugate gradients did not converge ({info} iterations)")
+        X[:, k] = x
+    return X.reshape(b.shape)

@@ -91,7 +91,7 @@ class StiffnessTensor:
 
 
 def effective_stiffness(net: ContactNetwork, kn: float, ks: float, *, boundary: str | None = None,
-                        geometric: bool = True, method: str = "splu") -> StiffnessTensor:
+                        geometric: bool = True, method: str = "auto") -> StiffnessTensor:
     """Exact effective stiffness tensor of ``net`` (see the module docstring).
 
     Parameters
@@ -140,7 +140,7 @@ def effective_stiffness(net: ContactNetwork, kn: float, ks: float, *, boundary: 
     fi = np.flatnonzero(free)
     reg = np.zeros(size)
     reg[N * dim: N * ndp] = 1e-12 * max(kn, ks) * np.repeat(net.radii, nr) ** 2
-    X, _ = solve_symmetric(K[fi][:, fi], Xi[fi], method, fallback=reg[fi])
+    X, _ = solve_symmetric(K[fi][:, fi], Xi[fi], method, fallback=reg[fi], dim=dim)
     V = net.volume
     relaxed = (A - Xi[fi].T @ X) / V
     relaxed = 0.5 * (relaxed + relaxed.T)

@@ -92,7 +92,7 @@ class WallResponse:
 
 
 def wall_response(net: ContactNetwork, test: str, kn: float, ks: float, kw: float, confining: float,
-                  terms: PrestressTerms = PrestressTerms(), method: str = "splu") -> WallResponse:
+                  terms: PrestressTerms = PrestressTerms(), method: str = "auto") -> WallResponse:
     """Solve one wall test of ``net`` for a unit axial strain.
 
     Parameters
@@ -157,7 +157,7 @@ def wall_response(net: ContactNetwork, test: str, kn: float, ks: float, kw: floa
     # rotational zero modes (gear modes of bipartite clusters) carry no load: regularise if met
     reg = np.zeros(size)
     reg[N * dim: N * ndp] = REGULARISATION * max(ks, kn) * np.repeat(net.radii, nr) ** 2
-    xf, info = solve_symmetric(Kff, rhs, method, fallback=reg[fi])
+    xf, info = solve_symmetric(Kff, rhs, method, fallback=reg[fi], dim=dim)
     x = xp.copy()
     x[fi] = xf
 

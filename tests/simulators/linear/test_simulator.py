@@ -154,5 +154,5 @@ def test_bad_input(packing):
 def test_solvers_agree(packing):
     net = network_from_packing(packing)
     out = [wall_response(net, "constant_stress", KN, KS, KN, 1e6, method=m).slope
-           for m in ("splu", "spsolve", "splu-colamd")]
+           for m in ("splu", "spsolve", "splu-colamd", "cg")]
     assert np.ptp(out) < 1e-9 * out[0]
