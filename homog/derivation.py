@@ -229,7 +229,6 @@ def eq27_derived() -> sp.Expr:
 def slopes(solution: str, dim: int) -> tuple[sp.Expr, sp.Expr]:
     """The two test slopes (constant confinement, fixed lateral) of the homogenised solid, Pa."""
     lam, mu = lame(solution, dim)
-    la, m = sp.symbols("lambda mu", real=True)
     Ey, _ = _uniaxial(dim)
     return _sub_lame(Ey, lam, mu), sp.factor(lam + 2 * mu)
 
@@ -306,14 +305,6 @@ def area_per_contact(dim: int) -> sp.Expr:
     V = sp.Symbol("V", positive=True)
     Vtot = sp.solve(sp.Eq(phi, (V - Vp) / V), V)[0]             # Eq. 32 with V = V_v + V_p
     return sp.simplify(Vtot / Nc)
-
-
-# --------------------------------------------------------------------------- admissible nu
-@lru_cache(maxsize=None)
-def ratio_of_nu(solution: str, dim: int, convention: str = "3d") -> sp.Expr:
-    """``Ks / Kn`` as a function of target nu (the inverse's ratio)."""
-    kn_, ks_ = inverse(solution, dim, convention)
-    return sp.simplify(ks_ / kn_)
 
 
 def closed_forms(dim: int) -> list[dict]:

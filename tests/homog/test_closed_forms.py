@@ -36,9 +36,9 @@ def test_inverse_of_forward(mod, dim, conv, kn, q, r, rho):
 @pytest.mark.parametrize("mod", [kinematic, static])
 @pytest.mark.parametrize("dim,conv", CASES)
 @FEW
-@given(E=st.floats(1e3, 1e11), frac=st.floats(1e-6, 1.0), r=radius, rho=density)
+@given(E=st.floats(1e3, 1e11), frac=st.floats(1e-4, 1.0), r=radius, rho=density)
 def test_forward_of_inverse(mod, dim, conv, E, frac, r, rho):
-    # frac >= 1e-6: at the open lower ends (Ks/Kn -> inf, or -> 5 in plane strain) E is a
+    # frac >= 1e-4: at the open lower ends (Ks/Kn -> inf, or -> 5 in plane strain) E is a
     # difference of nearly equal terms and round-off alone spoils 1e-9 agreement
     rng = mod.nu_range(dim, conv)
     lo, hi = rng

@@ -3,7 +3,6 @@
 import math
 
 import pytest
-import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -49,4 +48,3 @@ def test_rejections():
         P.coordination(10, 0)
     with pytest.raises(OutOfRangeError, match="solid/total"):
         P.porosity(2.0, 1.0)
-    assert sp  # sympy imported on purpose: Eq. 34 is checked against the derivation
