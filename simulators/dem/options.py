@@ -11,7 +11,8 @@ option                 default    meaning
                                   runs only: it slows the dynamics, not the statics)
 ``neighbour``          "cells"    Verlet list builder: ``"cells"`` (numba) or ``"kdtree"``
 ``skin``               0.2        Verlet skin as a fraction of the mean radius
-``threads``            None       numba threads (None: numba's default)
+``threads``            None       numba threads (None: 1 below 4000 particles, else numba's
+                                  default); results are bitwise the same for any count
 ``servo_gain``         0.5        fraction of a wall's force error closed per step (PFC's alpha)
 ``servo_vmax``         0.01       largest servo wall speed, in mean radii per contact time
                                   sqrt(m/Kn)

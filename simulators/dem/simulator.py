@@ -37,13 +37,6 @@ log = logging.getLogger(__name__)
 ENGINE_VERSION = "1.0"
 
 
-def _threads(opts: dict) -> None:
-    if opts["threads"] is not None:
-        import numba
-
-        numba.set_num_threads(min(int(opts["threads"]), numba.config.NUMBA_NUM_THREADS))
-
-
 class NumbaDEM(Simulator):
     """Numba DEM with linear contacts, local damping and servo walls (options: :mod:`.options`)."""
 
@@ -56,7 +49,9 @@ class NumbaDEM(Simulator):
     def make_packing(self, spec: PackingSpec, progress: ProgressFn | None = None) -> Packing:
         self.check_dim(spec.dim)
         opts = resolve(spec.options)
-        _threads(opts)
+        return self._make_packing(spec, opts, progress)
+
+    def _make_packing(self, spec: PackingSpec, opts: dict, progress: ProgressFn | None) -> Packing:
         t0 = time.perf_counter()
         x, r, box = generate.random_assembly(spec)
         state = DEMState(x, r, box, spec.material, opts)
@@ -79,7 +74,10 @@ class NumbaDEM(Simulator):
         if not isinstance(packing, Packing):
             raise SetupError(f"packing must be a Packing, got {type(packing).__name__}")
         opts = resolve(params.options)
-        _threads(opts)
+        return self._run_test(packing, test, params, opts, progress)
+
+    def _run_test(self, packing: Packing, test: str, params: TestParams, opts: dict,
+                  progress: ProgressFn | None) -> TestResult:
         t0 = time.perf_counter()
         stress = packing.stress if params.stress is None else float(params.stress)
         material = params.material(packing.material)

@@ -12,6 +12,7 @@ Time step: ``dt = dt_safety * min_i sqrt(m_i / k_max)`` with ``k_max = max(Kn, K
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 
@@ -24,6 +25,22 @@ from . import _kernels as K
 from ._neighbours import build_pairs, csr, merge_history, wall_candidates
 
 log = logging.getLogger(__name__)
+
+#: Below this many particles the default is one thread (a parallel region costs microseconds).
+SERIAL_BELOW = 4000
+
+
+@contextlib.contextmanager
+def _nthreads(n: int):
+    """Run the enclosed kernels on ``n`` numba threads (results do not depend on ``n``)."""
+    import numba
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(n)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
 
 
 class DEMState:
@@ -46,6 +63,12 @@ class DEMState:
         self.dim = int(positions.shape[1])
         self.n = int(positions.shape[0])
         self.opts = opts
+        import numba
+
+        t = opts["threads"]
+        if t is None:
+            t = 1 if self.n < SERIAL_BELOW else numba.config.NUMBA_NUM_THREADS
+        self.threads = max(1, min(int(t), numba.config.NUMBA_NUM_THREADS))
         self.x = np.array(positions, dtype=np.float64, order="C")
         self.r = np.array(radii, dtype=np.float64)
         self.box = np.array(box, dtype=np.float64).reshape(self.dim, 2)
@@ -116,6 +139,10 @@ class DEMState:
 
     def rebuild(self) -> None:
         """Rebuild the Verlet list, keeping the shear history of the pairs still listed."""
+        with _nthreads(self.threads):
+            self._rebuild()
+
+    def _rebuild(self) -> None:
         ni, nj = build_pairs(self.x, self.r, self.skin, self.opts["neighbour"])
         self.shear = merge_history(self.pi, self.pj, self.shear, ni, nj)
         self.pi, self.pj = ni, nj
@@ -142,7 +169,11 @@ class DEMState:
             NaN, a particle moving more than a tenth of its radius in one step, or a particle
             outside the box.
         """
-        left = int(nsteps)
+        with _nthreads(self.threads):
+            self._run(int(nsteps))
+        self._check_box()
+
+    def _run(self, left: int) -> None:
         while left > 0:
             done = K._run(left, self.dim, self.dt, self.x, self.v, self.w, self.r, self.minv, self.iinv,
                           self.fext, self.pi, self.pj, self.shear, self.fpair, self.tpi, self.tpj,
@@ -157,8 +188,7 @@ class DEMState:
                 self._blowup("a particle moved more than a tenth of its radius in one step "
                              "(or its velocity is NaN)")
             if self.flags[0]:
-                self.rebuild()
-        self._check_box()
+                self._rebuild()
 
     @property
     def vmax(self) -> float:
@@ -182,8 +212,9 @@ class DEMState:
 
     def refresh_forces(self) -> None:
         """Evaluate contact and wall forces at the current positions without moving anything."""
-        K._pair_forces(self.dim, 0.0, self.x, self.v, self.w, self.r, self.pi, self.pj, self.shear,
-                       self.fpair, self.tpi, self.tpj, self.fnp, self.kn, self.ks, self.mu)
+        with _nthreads(self.threads):
+            K._pair_forces(self.dim, 0.0, self.x, self.v, self.w, self.r, self.pi, self.pj, self.shear,
+                           self.fpair, self.tpi, self.tpj, self.fnp, self.kn, self.ks, self.mu)
         K._wall_forces(self.dim, self.x, self.r, self.box, self.wcand, self.fw, self.kw, self.wforce,
                        self.wcount)
         self.box_at_force[:] = self.box

@@ -18,7 +18,7 @@ def _pair(dim, r1, r2, v, opts=None, material=None):
     x[0, 0], x[1, 0] = -r1 - 0.01, r2 + 0.01
     box = np.array([[-5.0, 5.0]] * dim)
     mat = material or Material(kn=KN, ks=5e7, friction=0.5, damping=0.0)
-    st = DEMState(x, np.array([r1, r2]), box, mat, resolve(opts or {"dt_safety": 0.002}))
+    st = DEMState(x, np.array([r1, r2]), box, mat, resolve(opts or {"dt_safety": 0.004}))
     st.v[0, 0], st.v[1, 0] = v, -v
     return st
 

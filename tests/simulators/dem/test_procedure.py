@@ -1,0 +1,131 @@
+"""Compaction and small-strain tests of the numba DEM end to end, on small packings."""
+
+import numba
+import numpy as np
+import pytest
+
+from simulators.contacts import contacts_from_geometry
+from simulators.dem.simulator import NumbaDEM
+from simulators.errors import ConvergenceError, SetupError
+from simulators.measure import measure_elastic
+from simulators.packing import Material, load_packing
+from simulators.registry import get_simulator
+from simulators.spec import PackingSpec, RadiusSpec, TestParams
+
+SIM = NumbaDEM()
+
+
+def small_spec(**kw):
+    base = dict(dim=2, n=120, radius=RadiusSpec("uniform", 0.08, 0.12), seed=3,
+                material=Material(kn=1e8, ks=5e7, friction=0.2))
+    base.update(kw)
+    return PackingSpec(**base)
+
+
+def test_registered_under_numba():
+    assert isinstance(get_simulator("numba"), NumbaDEM) or get_simulator("numba").name == "numba"
+
+
+def test_compaction_reaches_stress_and_is_deterministic():
+    spec = small_spec()
+    a = SIM.make_packing(spec)
+    b = SIM.make_packing(spec)
+    for f in ("positions", "radii", "box", "velocities", "spins", "contact_pairs", "contact_shear"):
+        assert np.array_equal(getattr(a, f), getattr(b, f)), f
+    assert a.meta["engine"] == "numba" and a.meta["seed"] == 3
+    assert a.meta["initial_friction"] == 0.2 and a.meta["steps"] > 0
+    # the wall stresses are at the target: recompute them from the saved overlaps
+    for ax in range(2):
+        L_other = a.lengths[1 - ax]
+        lo = np.clip(a.radii - (a.positions[:, ax] - a.box[ax, 0]), 0, None).sum() * a.material.kw
+        hi = np.clip(a.radii - (a.box[ax, 1] - a.positions[:, ax]), 0, None).sum() * a.material.kw
+        assert lo / L_other == pytest.approx(1e6, rel=spec.stress_tolerance)
+        assert hi / L_other == pytest.approx(1e6, rel=spec.stress_tolerance)
+    c = SIM.make_packing(spec.replace(seed=4))
+    assert not np.array_equal(a.positions, c.positions)
+
+
+def test_compaction_budget_exceeded_raises():
+    with pytest.raises(ConvergenceError, match="max_steps"):
+        SIM.make_packing(small_spec(max_steps=400))
+
+
+def test_bad_option_is_named():
+    with pytest.raises(SetupError, match="dt_safetyy"):
+        SIM.make_packing(small_spec(options={"dt_safetyy": 0.1}))
+    with pytest.raises(SetupError, match="neighbour"):
+        SIM.run_test(SIM.make_packing(small_spec()), "fixed_lateral",
+                     TestParams(options={"neighbour": "octree"}))
+
+
+def test_saved_packing_keeps_full_state(tmp_path, packing2d):
+    path = tmp_path / "p.npz"
+    packing2d.save(path)
+    q = load_packing(path)
+    for f in ("positions", "velocities", "spins", "contact_pairs", "contact_shear", "box"):
+        assert np.array_equal(getattr(packing2d, f), getattr(q, f)), f
+    # the history holds every force-carrying contact, with shear springs, and wall contacts
+    c = contacts_from_geometry(q)
+    on = c.normal_force > 0
+    assert (packing2d.contact_pairs[:, 1] >= 0).sum() == on.sum()
+    assert np.any(np.abs(q.contact_shear).sum(axis=1) > 0)
+    assert np.any(packing2d.contact_pairs[:, 1] < 0)
+    params = TestParams(kn=1e8, ks=5e7, strain=2e-4)
+    r1 = SIM.run_test(packing2d, "fixed_lateral", params)
+    r2 = SIM.run_test(q, "fixed_lateral", params)
+    assert np.array_equal(r1.axial_stress, r2.axial_stress)
+
+
+def test_retest_is_deterministic_and_smooth_in_ks(packing2d):
+    params = TestParams(kn=1e8, ks=5e7, strain=2e-4)
+    a = SIM.run_test(packing2d, "constant_stress", params)
+    b = SIM.run_test(packing2d, "constant_stress", params)
+    assert np.array_equal(a.axial_stress, b.axial_stress) and a.slope == b.slope
+    # slopes vary smoothly with Ks: within 1e-3 of a quadratic through five values (contact
+    # events at discrete steps leave a few 1e-4 of relative noise on a 200-disc packing)
+    ks = np.linspace(4e7, 6e7, 5)
+    s = np.array([SIM.run_test(packing2d, "constant_stress", params.replace(ks=k)).slope for k in ks])
+    assert np.all(np.diff(s) > 0)
+    fit = np.polyval(np.polyfit(ks, s, 2), ks)
+    assert np.max(np.abs(s - fit) / s) < 1e-3
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
+def test_bitwise_identical_for_any_thread_count():
+    spec = small_spec(n=80)
+    params = TestParams(kn=1e8, ks=3e7, strain=1e-4)
+    out = []
+    for t in (1, 2):
+        p = SIM.make_packing(spec.replace(options={"threads": t}))
+        r = SIM.run_test(p, "constant_stress", params.replace(options={"threads": t}))
+        out.append((p.positions, r.axial_stress, r.lateral_strain))
+    for x, y in zip(*out):
+        assert np.array_equal(x, y)
+
+
+def test_rate_independent_elastic_response_and_unload_returns():
+    """Halving the default strain rate changes E and nu by < 1 %; unloading returns within 1 %."""
+    spec = PackingSpec(dim=2, n=500, radius=RadiusSpec("mono", 0.1), seed=1,
+                       material=Material(kn=1e8, ks=5e7, friction=0.1))
+    p = SIM.make_packing(spec)
+    params = TestParams(kn=1e8, ks=5e7, unload=True)
+    fast = measure_elastic(SIM, p, params, "intrinsic")
+    rate = fast.constant.extra["strain_rate"]
+    slow = measure_elastic(SIM, p, params.replace(strain_rate=0.5 * rate), "intrinsic")
+    assert slow.E == pytest.approx(fast.E, rel=0.01)
+    assert slow.nu == pytest.approx(fast.nu, rel=0.01)
+    assert slow.nu_direct == pytest.approx(fast.nu_direct, rel=0.01)
+    for r in (fast.constant, fast.fixed):
+        assert r.returned and abs(r.slope_unload / r.slope - 1) < 0.01
+    # the two ways to nu agree (Eq. 27 vs lateral strain), to the accuracy of a small packing
+    assert fast.nu == pytest.approx(fast.nu_direct, abs=0.03)
+    st = fast.stats
+    assert st.n_contacts > 0 and 0.05 < st.porosity < 0.3 and st.coordination > 3
+
+
+def test_3d_packing_tests(packing3d):
+    res = measure_elastic(SIM, packing3d, TestParams(kn=1e8, ks=5e7, strain=2e-4), "3d")
+    assert res.E > 0 and 0.0 < res.nu < 0.5
+    assert res.nu == pytest.approx(res.nu_direct, abs=0.05)
+    assert res.constant.contacts.branch.shape[1] == 3
+    assert res.constant.engine == "numba" and res.constant.steps > 0
