@@ -132,7 +132,7 @@ def load(state: DEMState, test: str, stress: float, strain: float, rate: float, 
         state.run(every)
         steps += every
         sample()
-        progress(f"{test} load", steps, total)
+        progress(f"{test} test", steps, total)
     n_loading = len(rec)
     if unload:
         for q in (2 * a, 2 * a + 1):
@@ -141,8 +141,7 @@ def load(state: DEMState, test: str, stress: float, strain: float, rate: float, 
             state.run(every)
             steps += every
             sample()
-            progress(f"{test} unload", steps, total)
-    progress(f"{test} load" if not unload else f"{test} unload", total, total)
+            progress(f"{test} test", steps, total)
     arr = np.array(rec)
     return Curves(axial_strain=arr[:, 0], axial_stress=arr[:, 1], lateral_strain=arr[:, 2],
                   lateral_stress=arr[:, 3], n_loading=n_loading, steps=steps, strain_rate=rate)
