@@ -1,0 +1,144 @@
+"""``stiffcal study packing-fit`` (Fig. 10): the packing parameter against initial friction, fitted.
+
+Output format (read by :mod:`calib.guess` when it is ``calib/data/packing_fit.json``):
+``{"2": {"coef": [c0, c1, c2], "rms", "friction_range", "points", "n", "radius", "seed", "seeds",
+"simulator"}, "3": {...}, "command": "stiffcal study packing-fit ..."}``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .common import add_json, emit, progress_for, subparser
+
+FIELDS = ("dim", "friction", "seed", "n", "porosity", "coordination", "parameter", "seconds")
+TYPES = {"dim": "int", "friction": "float", "seed": "int", "n": "int", "porosity": "float",
+         "coordination": "float", "parameter": "float", "seconds": "float"}
+KEY = ("dim", "friction", "seed", "n")
+FRICTIONS = "0,0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8,0.9,1.0"
+
+
+def register_packing_fit(ss) -> None:
+    q = subparser(ss, "packing-fit", "packing parameter 1/((1-phi) Nc_bar) against initial friction (Fig. 10)",
+                  "stiffcal study packing-fit --dim 2 --dim 3 -o runs/packing-fit --workers 2",
+                  description="Compact packings with initial friction 0..1, fit the packing parameter "
+                              "1/((1-phi) Nc_bar) by a quadratic (Fig. 10). Writes packing_fit.csv (one row a "
+                              "packing, written as soon as known; a rerun resumes), packing_fit.json (the fit "
+                              "the calibrator's --estimate fit uses when it is calib/data/packing_fit.json) "
+                              "and packing_fit.png.")
+    q.add_argument("--simulator", default="numba")
+    q.add_argument("--dim", type=int, action="append", choices=(2, 3), help="repeat for both (default 2 and 3)")
+    q.add_argument("--frictions", default=None, help=f"comma-separated initial friction coefficients (default "
+                                                     f"{FRICTIONS}; quick 0,0.25,0.5,0.75,1)")
+    q.add_argument("--n2", type=int, default=None, help="discs per 2D packing (default 1000, quick 400)")
+    q.add_argument("--n3", type=int, default=None, help="spheres per 3D packing (default 2000, quick 600)")
+    q.add_argument("--radius2", type=float, default=0.1)
+    q.add_argument("--radius3", type=float, default=0.25)
+    q.add_argument("--seeds", "--seed", dest="seeds", default="1", help="comma-separated seeds (default 1)")
+    q.add_argument("--quick", action="store_true", help="small packings, 5 frictions: a couple of minutes")
+    q.add_argument("--workers", type=int, default=1, help="parallel processes")
+    q.add_argument("-o", "--out", default="runs/packing-fit", help="output directory")
+    add_json(q)
+    q.set_defaults(func=run_packing_fit)
+
+
+def command_line(args, dims, fr, n2, n3, seeds) -> str:
+    """The command that regenerates this fit (every option spelled out)."""
+    parts = ["stiffcal study packing-fit"] + [f"--dim {d}" for d in dims]
+    parts += [f"--frictions {','.join(f'{f:g}' for f in fr)}", f"--n2 {n2}", f"--n3 {n3}",
+              f"--radius2 {args.radius2:g}", f"--radius3 {args.radius3:g}",
+              f"--seeds {','.join(map(str, seeds))}", f"--simulator {args.simulator}", f"-o {args.out}"]
+    return " ".join(parts)
+
+
+def run_packing_fit(args) -> int:
+    from simulators.registry import get_simulator
+
+    from ..errors import UsageError
+    from ..packing_fit import FitPoint, fit_quadratic, write_fit
+    from ..studies.plots import plot_packing_fit
+    from ..studies.runner import run_jobs
+    from ..studies.table import ResultTable
+    from .study_cmds import floats_in
+
+    dims = sorted(set(args.dim or [2, 3]))
+    fr = floats_in(args.frictions or ("0,0.25,0.5,0.75,1.0" if args.quick else FRICTIONS), "--frictions", 0.0, 10.0)
+    if len(fr) < 3:
+        raise UsageError(f"--frictions = {args.frictions!r} needs at least 3 values for a quadratic fit")
+    n2 = args.n2 if args.n2 is not None else (400 if args.quick else 1000)
+    n3 = args.n3 if args.n3 is not None else (600 if args.quick else 2000)
+    for name, v in (("--n2", n2), ("--n3", n3)):
+        if v < 10:
+            raise UsageError(f"{name} = {v} must be at least 10 particles")
+    for name, v in (("--radius2", args.radius2), ("--radius3", args.radius3)):
+        if not v > 0:
+            raise UsageError(f"{name} = {v!r} must be > 0 m")
+    try:
+        seeds = [int(s) for s in str(args.seeds).split(",")]
+    except ValueError:
+        raise UsageError(f"--seeds = {args.seeds!r} must be comma-separated integers") from None
+    if args.workers < 1:
+        raise UsageError(f"--workers = {args.workers} must be >= 1")
+    sim = get_simulator(args.simulator)
+    for d in dims:
+        sim.check_dim(d)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    table = ResultTable(out / "packing_fit.csv", TYPES, KEY)
+    jobs = []
+    for d in dims:
+        n, r = (n2, args.radius2) if d == 2 else (n3, args.radius3)
+        for s in seeds:
+            for f in fr:
+                if not table.has({"dim": d, "friction": f, "seed": s, "n": n}):
+                    jobs.append((args.simulator, d, f, n, r, s))
+    bar = progress_for(args)
+    stage = "packing-fit: compacting packings"
+    if jobs:
+        bar(stage, 0, len(jobs))
+
+    def keep(job, pt: FitPoint, k: int) -> None:
+        table.append(pt.__dict__)
+        bar(stage, k, len(jobs))
+        bar.postfix(dim=pt.dim, friction=pt.friction, P=f"{pt.parameter:.4f}")
+
+    failures = run_jobs(_point_star, jobs, args.workers, keep)
+    bar.close()
+    done = [FitPoint(**r) for r in table.rows()]
+    fits = {}
+    for d in dims:
+        n = n2 if d == 2 else n3
+        pts = sorted((p for p in done if p.dim == d and p.seed in seeds and p.n == n and p.friction in fr),
+                     key=lambda p: p.friction)
+        if len(pts) >= 3:
+            fits[d] = fit_quadratic(pts)
+            fits[d].update(n=n, radius=args.radius2 if d == 2 else args.radius3, seed=seeds[0], seeds=seeds,
+                           simulator=args.simulator)
+    write_fit(out / "packing_fit.json", fits, command_line(args, dims, fr, n2, n3, seeds))
+    shown = [p for p in done if p.dim in dims and p.seed in seeds and p.n == (n2 if p.dim == 2 else n3)]
+    if shown:
+        plot_packing_fit(shown, fits, out / "packing_fit.png")
+    rows = [p.__dict__ for p in sorted(shown, key=lambda p: (p.dim, p.seed, p.friction))]
+    files = [str(out / "packing_fit.csv"), str(out / "packing_fit.json"), str(out / "packing_fit.png")]
+    fails = [{"job": repr(j), "error": m} for j, m in failures]
+
+    def text() -> str:
+        lines = [f"{'dim':>3} {'friction':>8} {'seed':>4} {'porosity':>9} {'Nc_bar':>7} {'P':>8}"]
+        lines += [f"{p['dim']:>3} {p['friction']:>8.3f} {p['seed']:>4} {p['porosity']:>9.4f} "
+                  f"{p['coordination']:>7.3f} {p['parameter']:>8.4f}" for p in rows]
+        for d, fit in fits.items():
+            c0, c1, c2 = fit["coef"]
+            lines.append(f"{d}D fit: P = {c0:.4f} + {c1:.4f} f + {c2:.4f} f^2 (rms {fit['rms']:.2g})")
+        lines += [f"FAILED {f['job']}: {f['error']}" for f in fails]
+        lines.append("written: " + ", ".join(files))
+        return "\n".join(lines)
+
+    emit(args, {"points": rows, "fits": {str(k): v for k, v in fits.items()}, "failures": fails, "files": files},
+         text)
+    return 1 if fails else 0
+
+
+def _point_star(job):
+    from ..packing_fit import packing_point
+
+    return packing_point(*job)
