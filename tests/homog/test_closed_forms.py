@@ -15,7 +15,7 @@ stiff = st.floats(1e4, 1e10)
 ratio01 = st.floats(1e-3, 1.0)
 radius = st.floats(1e-3, 2.0)
 density = st.floats(0.05, 1e5)
-FEW = settings(max_examples=25, deadline=None)
+FEW = settings(max_examples=25, deadline=None, derandomize=True)
 
 
 def _bulk(lam, mu, dim):

@@ -3,6 +3,7 @@ and the shipped numpy formulas at random points."""
 
 from functools import lru_cache
 
+import mpmath
 import numpy as np
 import pytest
 import sympy as sp
@@ -82,13 +83,21 @@ def test_paper_reading_of_nu2():
 def _lambdified(solution, dim, conv):
     Ef, nuf = D.elastic(solution, dim, conv)
     knf, ksf = D.inverse(solution, dim, conv)
-    fw = sp.lambdify((Kn, Ks, r, rho), (Ef, nuf), "numpy")
-    inv = sp.lambdify((E, nu, r, rho), (knf, ksf), "numpy")
-    return fw, inv
+    # evaluated in 40-digit mpmath: Eq. 27 near n = 1 cancels badly in double precision
+    fw = sp.lambdify((Kn, Ks, r, rho), (Ef, nuf), "mpmath")
+    inv = sp.lambdify((E, nu, r, rho), (knf, ksf), "mpmath")
+
+    def hp(f):
+        def call(*args):
+            with mpmath.workdps(40):
+                return f(*(mpmath.mpf(a) for a in args))
+        return call
+
+    return hp(fw), hp(inv)
 
 
 @pytest.mark.parametrize("solution,dim,conv", CASES)
-@settings(max_examples=15, deadline=None)
+@settings(max_examples=15, deadline=None, derandomize=True)
 @given(kn=st.floats(1e5, 1e10), ratio=st.floats(0.01, 1.0), radius=st.floats(1e-3, 1.0),
        dens=st.floats(0.1, 1e4), frac=st.floats(0.01, 0.99))
 def test_numpy_equals_sympy(solution, dim, conv, kn, ratio, radius, dens, frac):

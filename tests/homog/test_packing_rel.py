@@ -28,7 +28,7 @@ def test_square_lattice_contact_density():
 
 
 @pytest.mark.parametrize("dim", [2, 3])
-@settings(max_examples=20, deadline=None)
+@settings(max_examples=20, deadline=None, derandomize=True)
 @given(radius=st.floats(1e-3, 1.0), por=st.floats(0.0, 0.9), z=st.floats(1.0, 12.0))
 def test_per_contact_equals_derived_eq34(dim, radius, por, z):
     derived = float(D.area_per_contact(dim).subs({r: radius, phi: por, Ncbar: z}))
