@@ -28,7 +28,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from .assembly import contact_rows, nrot_of, tangent_basis
+from .assembly import contact_rows, nrot_of
 from .network import ContactNetwork
 
 #: Relative eigenvalue below which a rotation floats or a particle is not held.
@@ -161,5 +161,3 @@ def held_subset(net: ContactNetwork, kn: float, ks: float, kw: float, geometric:
     return Held(particles=keep, contacts=contacts, walls=walls, rot_basis=basis, floating=floating,
                 n_removed=int(N - keep.sum()), n_floating=int(floating[keep].sum()))
 
-
-__all__ = ["Held", "held_subset", "rotation_basis", "tangent_basis"]
