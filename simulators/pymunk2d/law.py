@@ -126,9 +126,31 @@ def wall_overlap(x: np.ndarray, radii: np.ndarray, box: np.ndarray) -> np.ndarra
     return out
 
 
-def wall_forces(x: np.ndarray, radii: np.ndarray, box: np.ndarray,
-                kw: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def wall_candidates(x: np.ndarray, radii: np.ndarray, box: np.ndarray,
+                    skin: float) -> tuple[np.ndarray, np.ndarray]:
+    """(disc, wall) pairs with a gap below ``skin``, as two int64 arrays of shape (K,)."""
+    disc, wall = np.nonzero(wall_overlap(x, radii, box) > -skin)
+    return disc.astype(np.int64), wall.astype(np.int64)
+
+
+def wall_forces(x: np.ndarray, radii: np.ndarray, box: np.ndarray, kw: float,
+                candidates: tuple[np.ndarray, np.ndarray] | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Forces of the four frictionless walls.
+
+    Parameters
+    ----------
+    x : ndarray, shape (N, 2)
+        Positions, m.
+    radii : ndarray, shape (N,)
+        m.
+    box : ndarray, shape (2, 2)
+        Wall positions, m.
+    kw : float
+        Wall stiffness, N/m.
+    candidates : (disc, wall) int arrays of shape (K,), optional
+        The (disc, wall ``w = 2a + s``) pairs that may touch (default: all), see
+        :func:`wall_candidates`.
 
     Returns
     -------
@@ -139,12 +161,17 @@ def wall_forces(x: np.ndarray, radii: np.ndarray, box: np.ndarray,
     n_contacts : ndarray of int64, shape (4,)
         Discs touching each wall.
     """
-    ov = wall_overlap(x, radii, box)
-    f = np.where(ov > 0.0, kw * ov, 0.0)
-    force = np.empty((len(radii), 2))
-    force[:, 0] = f[:, 0] - f[:, 1]
-    force[:, 1] = f[:, 2] - f[:, 3]
-    return force, f.sum(axis=0), np.count_nonzero(ov > 0.0, axis=0)
+    n = len(radii)
+    if candidates is None:
+        disc, wall = np.repeat(np.arange(n), 4), np.tile(np.arange(4), n)
+    else:
+        disc, wall = candidates
+    axis = wall >> 1
+    sign = 1.0 - 2.0 * (wall & 1)                   # +1: lo wall pushes +a; -1: hi wall pushes -a
+    ov = radii.take(disc) - sign * (x[disc, axis] - box.ravel().take(wall))
+    f = kw * np.maximum(ov, 0.0)
+    force = np.bincount(2 * disc + axis, sign * f, 2 * n).reshape(n, 2)
+    return force, np.bincount(wall, f, 4), np.bincount(wall, ov > 0.0, 4).astype(np.int64)
 
 
 def local_damping(force: np.ndarray, velocity: np.ndarray, alpha: float) -> np.ndarray:

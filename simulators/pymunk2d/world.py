@@ -32,7 +32,7 @@ from ..contacts import ContactList
 from ..errors import BlowUpError
 from ..packing import Material, Packing
 from .bodies import PymunkBodies
-from .law import local_damping, pair_forces, wall_forces, wall_overlap
+from .law import local_damping, pair_forces, wall_candidates, wall_forces, wall_overlap
 
 
 @dataclass(frozen=True)
@@ -117,7 +117,9 @@ class World:
             fs[hit] = old_fs[pos[hit]]
         self.ci, self.cj, self.fs = ci, cj, fs
         self._ri, self._rj = self.radii[ci], self.radii[cj]
+        self._wall_cand = wall_candidates(x, self.radii, self.box, self.skin)
         self._ref = x.copy()
+        self._box_ref = self.box.copy()
         self.rebuilds += 1
 
     # ------------------------------------------------------------------ one step
@@ -135,15 +137,16 @@ class World:
         x, v, w = self.bodies.state()
         xn = x + v * dt
         box = self.box + np.asarray(wall_velocity, float) * dt
-        disp = np.max(np.abs(xn - self._ref)) if len(xn) else 0.0
+        disp = np.max(np.abs(xn - self._ref)) + np.max(np.abs(box - self._box_ref))
         if not disp < 0.5 * self.skin:
             if not np.isfinite(disp):
                 raise BlowUpError(f"pymunk engine diverged after {self.steps} steps (NaN positions); "
                                   "use a smaller timestep (options dt_factor)")
+            self.box = box
             self._rebuild(xn)
         pf = pair_forces(xn, v, w, self.ci, self.cj, self._ri, self._rj, self.fs,
                          m.kn, m.ks, m.friction, dt)
-        fw, wall_force, wall_contacts = wall_forces(xn, self.radii, box, m.kw)
+        fw, wall_force, wall_contacts = wall_forces(xn, self.radii, box, m.kw, self._wall_cand)
         force = pf.force + fw
         unbalanced = None
         if measure:
