@@ -62,20 +62,23 @@ def analytical_vertical(branch: np.ndarray, volume: float, kn: float, ks: float,
     Returns
     -------
     dict
-        ``C_kin_gen`` (Eq. 13), ``C_static_gen`` (NaN if the fabric tensor is singular),
-        ``C_kin`` (Eq. 21, derived: ``lam + 2 mu``), ``C_static`` (``lam + 2 mu``).
+        ``C_kin_gen`` (Eq. 13), ``C_static_gen`` (NaN if ``ks == 0`` or the fabric tensor is
+        singular), ``C_kin`` (Eq. 21, derived: ``lam + 2 mu``), ``C_static`` (``lam + 2 mu``; NaN if
+        ``ks == 0``).
     """
     b = np.asarray(branch, float)
     dim = b.shape[1]
     out = {"C_kin_gen": vertical(generalised.stiffness_tensor(b, kn, ks, volume))}
-    try:
-        out["C_static_gen"] = vertical(generalised.static_stiffness_tensor(b, kn, ks, volume))
-    except HomogError:
-        out["C_static_gen"] = math.nan
     lam, mu = kinematic.lame(kn, ks, radius, contact_density, dim)
     out["C_kin"] = float(lam + 2.0 * mu)
-    lam, mu = static.lame(kn, ks, radius, contact_density, dim)
-    out["C_static"] = float(lam + 2.0 * mu)
+    out["C_static_gen"] = out["C_static"] = math.nan
+    if ks > 0:  # the static solution needs Ks > 0
+        try:
+            out["C_static_gen"] = vertical(generalised.static_stiffness_tensor(b, kn, ks, volume))
+        except HomogError:  # the fabric tensor is singular (contacts do not span every direction)
+            pass
+        lam, mu = static.lame(kn, ks, radius, contact_density, dim)
+        out["C_static"] = float(lam + 2.0 * mu)
     return out
 
 
