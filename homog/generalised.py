@@ -131,8 +131,10 @@ def stiffness_tensor(branch, kn, ks, volume) -> np.ndarray:
     V = float(require_positive("volume", volume))
     L2 = np.einsum("ki,ki->k", b, b)
     nrm = b / np.sqrt(L2)[:, None]
-    T4 = np.einsum("k,ki,kj,km,kn->ijmn", (kn - ks) * L2, nrm, nrm, nrm, nrm)
-    B = np.einsum("k,kj,kn->jn", ks * L2, nrm, nrm)
+    nn = np.einsum("ki,kj->kij", nrm, nrm).reshape(m, d * d)
+    T4 = (((kn - ks) * L2)[:, None] * nn).T @ nn          # sum_k w_k (n n)(n n), as a matrix product
+    T4 = T4.reshape(d, d, d, d)
+    B = (nrm * (ks * L2)[:, None]).T @ nrm
     T2 = np.einsum("im,jn->ijmn", np.eye(d), B)
     return symmetrise_minor(T4 + T2) / V
 
@@ -158,7 +160,8 @@ def static_compliance_tensor(branch, kn, ks, volume) -> np.ndarray:
     nrm = b / np.linalg.norm(b, axis=1, keepdims=True)
     nn = np.einsum("ki,kp->kip", nrm, nrm)
     Kinv = nn / kn[:, None, None] + (np.eye(d)[None] - nn) / ks[:, None, None]
-    S = V * np.einsum("kip,kj,kb->ijpb", Kinv, g, g)
+    gg = np.einsum("kj,kb->kjb", g, g).reshape(m, d * d)
+    S = V * (Kinv.reshape(m, d * d).T @ gg).reshape(d, d, d, d).transpose(0, 2, 1, 3)   # (ip)(jb) -> ijpb
     return symmetrise_minor(S)
 
 
