@@ -122,7 +122,8 @@ def _relation_row(eq, quantity, printed_text, derived, printed_of, latex, note):
     by = {}
     for cv in D.CONVENTIONS[2]:
         ok, how = _agree(printed_of(cv), derived)
-        by[cv] = dict(derived=_show(derived, latex), agree=ok, check=how)
+        # "printed": the printed relation evaluated with this convention's derived E, nu
+        by[cv] = dict(printed=_show(printed_of(cv), latex), derived=_show(derived, latex), agree=ok, check=how)
     return dict(eq=eq, dim=2, quantity=quantity, printed=printed_text, derived=_show(derived, latex),
                 agree=by[HEADLINE_2D]["agree"], check=by[HEADLINE_2D]["check"], convention=HEADLINE_2D,
                 by_convention=by, note=note)

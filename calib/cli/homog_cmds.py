@@ -179,9 +179,9 @@ def cmd_derive(args) -> int:
             out.append(f"Eq. {r['eq']:>3s}  {r['dim']}D  {r['quantity']:<12s} {flag}")
             out.append(f"    printed: {r['printed']}")
             out.append(f"    derived: {r['derived']}" + (f"   [{r['convention']} convention]" if "convention" in r else ""))
-            if "by_convention" in r:
-                out.append("    by convention: " + ", ".join(
-                    f"{cv}: {'agree' if v['agree'] else 'differ'}" for cv, v in r["by_convention"].items()))
+            for cv, v in r.get("by_convention", {}).items():
+                shown = f"printed relation gives {v['printed']}" if "printed" in v else v["derived"]
+                out.append(f"      {cv:>12s}: {'agree ' if v['agree'] else 'differ'}  {shown}")
             if r.get("note"):
                 out.append(f"    note: {r['note']}")
         out += ["", mismatch or "All printed equations shown agree with the derivation.", "",
