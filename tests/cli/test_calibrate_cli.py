@@ -1,0 +1,57 @@
+"""`stiffcal calibrate` as a user runs it: JSON shape, run directory, resume, refused targets."""
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _stiffcal(*args):
+    return subprocess.run([sys.executable, "-m", "calib.cli.main", *args], capture_output=True, text=True,
+                          cwd=ROOT, timeout=900)
+
+
+def test_calibrate_json_and_run_directory(tmp_path, packing2d):
+    f = tmp_path / "p.npz"
+    packing2d.save(f)
+    out_dir = tmp_path / "run"
+    # the exact linear engine on a real packing: a full run in seconds
+    out = _stiffcal("calibrate", "--simulator", "linear", "--packing", str(f), "--dim", "2", "--E", "2e7",
+                    "--nu", "0.15", "--convention", "intrinsic", "-o", str(out_dir), "--json", "--quiet")
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    assert set(d) >= {"x", "success", "status", "message", "fun", "nfev", "nit", "history"}
+    assert set(d["x"]) == {"kn", "ks"} and d["success"] is True and d["fun"] < 1e-4
+    assert set(d["history"][0]) >= {"kn", "ks", "E", "nu", "error"}
+    last = d["history"][-1]
+    assert last["E"] == pytest.approx(2e7, rel=0.015) and last["nu"] == pytest.approx(0.15, rel=0.015)
+    with open(out_dir / "history.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == d["nfev"] and float(rows[-1]["kn"]) == d["x"]["kn"]
+    for name in ("result.json", "config.json", "convergence.png", "stress_strain.png", "curves.csv"):
+        assert (out_dir / name).exists(), name
+    # resuming a finished run repeats no evaluation and gives the same answer
+    again = _stiffcal("calibrate", "--resume", str(out_dir), "--json", "--quiet")
+    assert again.returncode == 0, again.stderr
+    assert json.loads(again.stdout)["x"] == d["x"]
+    with open(out_dir / "history.csv") as fh:
+        assert len(list(csv.DictReader(fh))) == d["nfev"]
+
+
+@pytest.mark.parametrize("args, words", [
+    (("--E", "-5", "--nu", "0.2"), "E = -5.0"),
+    (("--E", "1e7", "--nu", "0.7"), "nu = 0.7"),
+    (("--E", "1e7", "--nu", "0.2", "--beta1", "0.7", "--beta2", "0.7"), "beta1 + beta2"),
+    (("--simulator", "nosuch"), "nosuch"),
+    (("--case", "paper-9"), "paper-9"),
+])
+def test_refused_targets_are_one_line_exit_2(args, words, tmp_path):
+    out = _stiffcal("calibrate", *args, "-o", str(tmp_path / "x"))
+    assert out.returncode == 2, (out.stdout, out.stderr)
+    assert out.stderr.count("\n") == 1 and words in out.stderr and "Traceback" not in out.stderr
+    assert not (tmp_path / "x").exists()  # refused before any work or file
