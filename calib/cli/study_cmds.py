@@ -16,7 +16,7 @@ from .common import add_json, emit, parse_floats, progress_for, subparser
 
 #: Sizes and point lists of the default and ``--quick`` runs.
 DEFAULTS = {"n2": 1833, "n3": 2000, "radius2": 0.1, "radius3": 0.25}
-QUICK = {"n2": 300, "n3": 300}
+QUICK = {"n2": 600, "n3": 500}
 FRICTIONS = "0,0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8,0.9,1.0"
 QUICK_FRICTIONS = "0,0.25,0.5,0.75,1.0"
 RATIOS = "0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8,0.9,1.0"

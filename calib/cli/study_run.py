@@ -108,7 +108,8 @@ def run_stiffness_study(name: str, args) -> int:
                 "ratio": [("dim", "dim", 3, 0), ("ratio", "Ks/Kn", 5, 2), ("seed", "seed", 4, 0),
                           ("porosity", "porosity", 8, 4), ("coordination", "Nc_bar", 6, 3)],
                 "psd": [("dim", "dim", 3, 0), ("psd", "specimen", 9, 0), ("seed", "seed", 4, 0),
-                        ("cu_d60_d10", "Cu(60/10)", 9, 3), ("porosity", "porosity", 8, 4)]}[name]
+                        ("cu_d60_d10", "Cu(60/10)", 9, 3), ("porosity", "porosity", 8, 4),
+                        ("l2_ratio", "<L2>/d50^2", 10, 3)]}[name]
         lines = [stiffness_table(rows, lead)]
         if name == "psd" and rows:
             lines.append("relative error against DEM (%):  specimen  Cu(printed)  kin-gen  kin  stat-gen  static")

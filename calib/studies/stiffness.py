@@ -82,6 +82,16 @@ def analytical_vertical(branch: np.ndarray, volume: float, kn: float, ks: float,
     return out
 
 
+def branch_ratio(branch: np.ndarray, radius: float) -> float:
+    """``<L^2> / (2 r)^2``: mean squared branch length over the closed forms' ``(2r)^2`` (-).
+
+    For an isotropic fabric ``C_kin / C_kin_gen`` is its reciprocal, so it measures how much
+    taking ``r = d50 / 2`` underestimates a polydisperse packing (Section 3.3).
+    """
+    b = np.asarray(branch, float)
+    return float(np.mean(np.einsum("ki,ki->k", b, b)) / (2.0 * radius) ** 2)
+
+
 @dataclass(frozen=True)
 class PointJob:
     """One point of a stiffness study (runs in a worker).
@@ -134,7 +144,8 @@ def stiffness_point(job: PointJob) -> dict:
     u = uniformity(2.0 * packing.radii)
     row.update(porosity=st.porosity, coordination=st.coordination, contact_density=st.contact_density,
                n_contacts=st.n_contacts, rattlers=st.n_rattlers, radius=job.radius,
-               cu_d60_d10=u["cu_d60_d10"], cu_d60_d40=u["cu_d60_d40"])
+               cu_d60_d10=u["cu_d60_d10"], cu_d60_d40=u["cu_d60_d40"],
+               l2_ratio=branch_ratio(contacts.branch[live], job.radius))
     row.update(analytical_vertical(contacts.branch[live], st.volume, job.kn, job.ks, job.radius,
                                    st.contact_density))
     params = TestParams(kn=job.kn, ks=job.ks, friction=job.friction, damping=job.damping, strain=job.strain)

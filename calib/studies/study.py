@@ -33,7 +33,7 @@ COLUMNS = {
     "simulator": "str", "dim": "int", "n": "int", "psd": "str", "friction": "float", "seed": "int",
     "ratio": "float", "kn": "float",
     "porosity": "float", "coordination": "float", "contact_density": "float", "n_contacts": "int",
-    "rattlers": "int", "radius": "float", "cu_d60_d10": "float", "cu_d60_d40": "float",
+    "rattlers": "int", "radius": "float", "cu_d60_d10": "float", "cu_d60_d40": "float", "l2_ratio": "float",
     "C_dem": "float", "C_linear": "float", "C_kin_gen": "float", "C_static_gen": "float",
     "C_kin": "float", "C_static": "float", "dem_steps": "int", "seconds": "float",
 }

@@ -10,7 +10,7 @@ from calib.errors import UsageError
 from calib.packing_fit import FitPoint, fit_quadratic
 from calib.studies import psd
 from calib.studies.runner import run_jobs
-from calib.studies.stiffness import analytical_vertical, vertical
+from calib.studies.stiffness import analytical_vertical, branch_ratio, vertical
 from calib.studies.study import Point, Settings, run_study
 from calib.studies.table import ResultTable
 from simulators.spec import RadiusSpec
@@ -126,6 +126,17 @@ def test_analytical_columns_equal_the_closed_forms_on_an_isotropic_fabric(dim):
     assert out["C_static_gen"] == pytest.approx(sta, rel=1e-10)
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+def test_longer_branches_than_d50_raise_only_the_generalised_solution(dim):
+    # Section 3.3: the closed forms take L = d50; branches 1.2 d50 long give 1.44 times Eq. 13
+    r, vol = 0.09, 0.5
+    b = _isotropic_star(dim, 1.2 * 2 * r)
+    out = analytical_vertical(b, vol, 1e8, 5e7, r, len(b) / vol)
+    assert branch_ratio(b, r) == pytest.approx(1.44, rel=1e-12)
+    assert out["C_kin_gen"] / out["C_kin"] == pytest.approx(1.44, rel=1e-10)
+    assert out["C_static_gen"] / out["C_static"] == pytest.approx(1.44, rel=1e-10)
+
+
 def test_vertical_component_is_the_loading_axis():
     # all contacts vertical: only C_vvvv = Nc Kn L^2 / V survives (Eq. 13)
     b = np.array([[0.0, 0.0, 0.2]] * 5)
@@ -165,3 +176,4 @@ def test_study_resumes_and_its_columns_are_physical(tmp_path):
         assert r["C_kin_gen"] > r["C_dem"] and r["C_static_gen"] > r["C_dem"]
         assert r["C_static_gen"] <= r["C_kin_gen"]
         assert r["radius"] == 0.1 and r["cu_d60_d10"] == 1.0
+        assert 0.97 < r["l2_ratio"] < 1.0  # overlapping equal discs: branches a little shorter than 2r
