@@ -11,6 +11,9 @@ One line of figures per case::
     python benchmarks/bench_linear.py                 # 2k, 8k, 32k in 2D and 3D, solver splu
     python benchmarks/bench_linear.py --solvers splu spsolve splu-colamd --sizes 2000 8000
     python benchmarks/bench_linear.py --dem --sizes   # paper-sized numba packings only
+    python benchmarks/bench_linear.py --sizes --packing a.npz b.npz   # saved packings
+
+Run with ``OPENBLAS_NUM_THREADS=1`` on a shared machine (threaded BLAS slows CG down there).
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ import numpy as np
 
 from simulators.linear.simulator import LinearResponse
 from simulators.measure import measure_elastic
-from simulators.packing import Material, Packing
+from simulators.packing import Material, Packing, load_packing
 from simulators.spec import TestParams
 
 KN, KS = 1e8, 5e7
@@ -68,7 +71,7 @@ def run(p: Packing, solver: str, label: str) -> None:
     dt = time.perf_counter() - t0
     c, f = r.constant.extra, r.fixed.extra
     print(f"{label:8s} dim={p.dim} N={p.n:6d} contacts={c['contacts_used']:7d} unknowns={c['unknowns']:7d} "
-          f"removed={c['removed_particles']:5d} solver={solver:11s} solve={c['solve_seconds'] + f['solve_seconds']:7.3f}s "
+          f"removed={c['removed_particles']:5d} solver={solver + ('=' + c['solver'] if solver == 'auto' else ''):11s} solve={c['solve_seconds'] + f['solve_seconds']:7.3f}s "
           f"per_packing={dt:7.3f}s E={r.E:.5g} nu={r.nu:.4f}", flush=True)
 
 
@@ -78,11 +81,21 @@ def main() -> None:
     ap.add_argument("--dims", type=int, nargs="+", default=[2, 3])
     ap.add_argument("--solvers", nargs="+", default=["splu"])
     ap.add_argument("--dem", action="store_true", help="also time numba-compacted paper-sized packings")
+    ap.add_argument("--packing", nargs="*", default=[], help="also time these saved .npz packings")
+    ap.add_argument("--max-direct-3d", type=int, default=10000,
+                    help="skip LU solvers on 3D packings larger than this (their fill-in explodes)")
     args = ap.parse_args()
+    for f in args.packing:
+        p = load_packing(f)
+        for s in args.solvers:
+            run(p, s, "file")
     for dim in args.dims:
         for n in args.sizes:
             p = lattice_packing(dim, n)
             for s in args.solvers:
+                if dim == 3 and n > args.max_direct_3d and s not in ("cg", "auto"):
+                    print(f"lattice  dim=3 N={p.n:6d} solver={s:11s} skipped (LU fill-in; --max-direct-3d)", flush=True)
+                    continue
                 run(p, s, "lattice")
         if args.dem:
             p = dem_packing(dim, 1833 if dim == 2 else 4369)
