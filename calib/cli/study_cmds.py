@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import add_json, emit, parse_floats, progress_for, subparser
+from .common import add_json, parse_floats, subparser
 
 #: Sizes and point lists of the default and ``--quick`` runs.
 DEFAULTS = {"n2": 1833, "n3": 2000, "radius2": 0.1, "radius3": 0.25}
@@ -156,5 +156,3 @@ def floats_in(text: str, name: str, lo: float, hi: float, lo_open: bool = False)
             raise UsageError(f"{name} = {text!r}: value {v!r} is outside {rng}")
     return vals
 
-
-__all__ = ["register", "resolve_common", "floats_in", "emit", "progress_for"]

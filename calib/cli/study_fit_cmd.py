@@ -38,6 +38,8 @@ def register_packing_fit(ss) -> None:
     q.add_argument("--quick", action="store_true", help="small packings, 5 frictions: a couple of minutes")
     q.add_argument("--workers", type=int, default=1, help="parallel processes")
     q.add_argument("-o", "--out", default="runs/packing-fit", help="output directory")
+    q.add_argument("--fit-file", default=None,
+                   help="also write the fit JSON here (the shipped one: calib/data/packing_fit.json)")
     add_json(q)
     q.set_defaults(func=run_packing_fit)
 
@@ -48,6 +50,8 @@ def command_line(args, dims, fr, n2, n3, seeds) -> str:
     parts += [f"--frictions {','.join(f'{f:g}' for f in fr)}", f"--n2 {n2}", f"--n3 {n3}",
               f"--radius2 {args.radius2:g}", f"--radius3 {args.radius3:g}",
               f"--seeds {','.join(map(str, seeds))}", f"--simulator {args.simulator}", f"-o {args.out}"]
+    if args.fit_file:
+        parts.append(f"--fit-file {args.fit_file}")
     return " ".join(parts)
 
 
@@ -114,12 +118,17 @@ def run_packing_fit(args) -> int:
             fits[d] = fit_quadratic(pts)
             fits[d].update(n=n, radius=args.radius2 if d == 2 else args.radius3, seed=seeds[0], seeds=seeds,
                            simulator=args.simulator)
-    write_fit(out / "packing_fit.json", fits, command_line(args, dims, fr, n2, n3, seeds))
+    cmd = command_line(args, dims, fr, n2, n3, seeds)
+    write_fit(out / "packing_fit.json", fits, cmd)
+    if args.fit_file:
+        Path(args.fit_file).parent.mkdir(parents=True, exist_ok=True)
+        write_fit(args.fit_file, fits, cmd)
     shown = [p for p in done if p.dim in dims and p.seed in seeds and p.n == (n2 if p.dim == 2 else n3)]
     if shown:
         plot_packing_fit(shown, fits, out / "packing_fit.png")
     rows = [p.__dict__ for p in sorted(shown, key=lambda p: (p.dim, p.seed, p.friction))]
     files = [str(out / "packing_fit.csv"), str(out / "packing_fit.json"), str(out / "packing_fit.png")]
+    files += [str(args.fit_file)] if args.fit_file else []
     fails = [{"job": repr(j), "error": m} for j, m in failures]
 
     def text() -> str:

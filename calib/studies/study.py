@@ -21,7 +21,7 @@ import numpy as np
 
 from simulators.spec import RadiusSpec
 
-from .packings import PackJob, compact, pack_job, study_spec
+from .packings import compact, pack_job, study_spec
 from .runner import run_jobs
 from .stiffness import PointJob, stiffness_point
 from .table import ResultTable
@@ -130,26 +130,19 @@ def run_study(name: str, points: list[Point], settings: Settings, out: str | os.
     cache = Path(packings) if packings is not None else out / "packings"
     table = ResultTable(out / f"{name}.csv", COLUMNS, KEY)
     keys = [ident(p, settings) for p in points]
-    todo = [(p, k) for p, k in zip(points, keys) if not table.has(k)]
-    jobs_of: dict[str, PackJob] = {}
-    for p, _ in todo:
-        j = pack_job(settings.packer, study_spec(p.dim, p.n, p.radius, p.friction, p.seed), cache)
-        jobs_of.setdefault(j.path, j)
-    to_pack = [j for j in jobs_of.values() if not Path(j.path).exists()]
+    todo = [(p, k, pack_job(settings.packer, study_spec(p.dim, p.n, p.radius, p.friction, p.seed), cache))
+            for p, k in zip(points, keys) if not table.has(k)]
+    to_pack = list({j.path: j for _, _, j in todo if not Path(j.path).exists()}.values())
     failures: list[tuple] = []
     stage = f"{name}: compacting packings"
     if to_pack:
         progress(stage, 0, len(to_pack))
         failures += run_jobs(compact, to_pack, workers, lambda j, r, k: progress(stage, k, len(to_pack)))
-    point_jobs = []
-    for p, k in todo:
-        path = pack_job(settings.packer, study_spec(p.dim, p.n, p.radius, p.friction, p.seed), cache).path
-        if not Path(path).exists():
-            continue  # its compaction failed (already in failures)
-        point_jobs.append(PointJob(ident=tuple(k.items()), packing_path=path, simulator=settings.simulator,
-                                   kn=settings.kn, ks=settings.kn * p.ratio, friction=settings.test_friction,
-                                   damping=settings.damping, strain=settings.strain, radius=p.closed_radius,
-                                   linear=settings.linear))
+    point_jobs = [PointJob(ident=tuple(k.items()), packing_path=j.path, simulator=settings.simulator,
+                           kn=settings.kn, ks=settings.kn * p.ratio, friction=settings.test_friction,
+                           damping=settings.damping, strain=settings.strain, radius=p.closed_radius,
+                           linear=settings.linear)
+                  for p, k, j in todo if Path(j.path).exists()]  # a failed compaction is in failures
     stage = f"{name}: testing points"
     written = []
     if point_jobs:

@@ -59,9 +59,11 @@ def test_psd_study_reports_errors_against_the_printed_cu(tmp_path, capsys):
 
 
 def test_packing_fit_json_records_a_command_that_regenerates_it(tmp_path, capsys):
-    d = _json(capsys, "study", "packing-fit", *TINY, "--frictions", "0,0.5,1", "-o", str(tmp_path))
+    d = _json(capsys, "study", "packing-fit", *TINY, "--frictions", "0,0.5,1", "-o", str(tmp_path),
+              "--fit-file", str(tmp_path / "data" / "fit.json"))
     assert len(d["fits"]["2"]["coef"]) == 3 and len(d["points"]) == 3
     saved = json.loads((tmp_path / "packing_fit.json").read_text())
+    assert json.loads((tmp_path / "data" / "fit.json").read_text()) == saved
     assert set(saved) == {"2", "command"}
     assert {"coef", "rms", "friction_range", "points", "n", "radius", "seed", "simulator"} <= set(saved["2"])
     argv = shlex.split(saved["command"])
