@@ -181,12 +181,11 @@ def local_damping(force: np.ndarray, velocity: np.ndarray, alpha: float) -> np.n
     return force - alpha * np.abs(force) * np.sign(velocity)
 
 
-def critical_timestep(masses: np.ndarray, radii: np.ndarray, k_max: float) -> float:
+def critical_timestep(masses: np.ndarray, k_max: float) -> float:
     """Timestep scale ``sqrt(m_min / k_max)``, s.
 
     A dense 2D assembly with coordination ~4 is stable under leapfrog for ``dt`` below about
     ``0.5 sqrt(m / k)`` (rotational modes of discs, ``I = m r^2 / 2``, are the stiffest); the
     engine multiplies this scale by a safety factor (default 0.2).
     """
-    del radii  # the disc inertia m r^2/2 is already accounted for by the 0.5 above
     return float(math.sqrt(float(np.min(masses)) / k_max))

@@ -70,7 +70,7 @@ def engine_options(options: Mapping[str, Any]) -> dict[str, float]:
 def timestep(radii: np.ndarray, material: Material, dt_factor: float) -> float:
     """Timestep of a run, s: ``dt_factor * sqrt(m_min / max(Kn, Ks, Kw))``."""
     masses = material.density * math.pi * radii**2
-    return dt_factor * critical_timestep(masses, radii, max(material.kn, material.ks, material.kw))
+    return dt_factor * critical_timestep(masses, max(material.kn, material.ks, material.kw))
 
 
 class PymunkDEM(Simulator):

@@ -70,7 +70,8 @@ def test_run_test_with_unload(packed):
     assert r.n_loading < len(r.axial_strain)
     assert r.axial_strain[r.n_loading - 1] == pytest.approx(2e-4, rel=0.02)
     assert abs(r.axial_strain[-1]) < 1e-6
-    assert r.slope > 0 and r.slope_unload > 0 and r.returned is not None
+    assert r.slope > 0 and r.slope_unload > 0
+    assert r.returned, (r.slope, r.slope_unload)          # elastic: unloading within 1%
     np.testing.assert_allclose(r.lateral_stress, SPEC.stress, rtol=5e-3)
     assert 0.0 < r.lateral_ratio < 0.5
     assert r.steps == r.extra["equilibration_steps"] + r.extra["loading_steps"]
