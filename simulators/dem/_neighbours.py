@@ -36,19 +36,19 @@ def _cell_index(dim, x, lo, inv, ncell):
 @njit(cache=True)
 def _scan(i, dim, x, r, skin, cid, ncell, start, order, out, base, write):
     """Neighbours ``j > i`` of particle ``i`` in the 3^dim cells around it; count (and write)."""
-    ci = np.zeros(3, np.int64)
     c = cid[i]
-    for a in range(dim - 1, -1, -1):
-        ci[a] = c % ncell[a]
-        c //= ncell[a]
     lo2 = 0
     hi2 = 0
     if dim == 3:
-        lo2 = max(ci[2] - 1, 0)
-        hi2 = min(ci[2] + 1, ncell[2] - 1)
+        q2 = c % ncell[2]
+        c //= ncell[2]
+        lo2 = max(q2 - 1, 0)
+        hi2 = min(q2 + 1, ncell[2] - 1)
+    q1 = c % ncell[1]
+    q0 = c // ncell[1]
     cnt = 0
-    for c0 in range(max(ci[0] - 1, 0), min(ci[0] + 1, ncell[0] - 1) + 1):
-        for c1 in range(max(ci[1] - 1, 0), min(ci[1] + 1, ncell[1] - 1) + 1):
+    for c0 in range(max(q0 - 1, 0), min(q0 + 1, ncell[0] - 1) + 1):
+        for c1 in range(max(q1 - 1, 0), min(q1 + 1, ncell[1] - 1) + 1):
             for c2 in range(lo2, hi2 + 1):
                 cc = c0 * ncell[1] + c1
                 if dim == 3:

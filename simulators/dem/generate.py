@@ -100,7 +100,8 @@ def random_assembly(spec: PackingSpec) -> tuple[np.ndarray, np.ndarray, np.ndarr
     -------
     positions : ndarray, shape (N, dim)
     radii : ndarray, shape (N,)
-        Sorted largest first (particle index = placement order).
+        Particles are placed largest first, then renumbered in cell-row order (neighbours
+        close in memory: the force loops run about twice as fast).
     box : ndarray, shape (dim, 2)
 
     Raises
@@ -129,4 +130,12 @@ def random_assembly(spec: PackingSpec) -> tuple[np.ndarray, np.ndarray, np.ndarr
             raise SetupError(
                 f"could not place particle {p} of {spec.n} without overlap at initial_porosity = "
                 f"{spec.initial_porosity or DEFAULT_POROSITY[dim]}; use a larger initial_porosity")
-    return x, radii, box
+    order = spatial_order(x, box, cell)
+    return x[order], radii[order], box
+
+
+def spatial_order(x: np.ndarray, box: np.ndarray, cell: float) -> np.ndarray:
+    """Permutation sorting particles by cell rows (last axis slowest), for memory locality."""
+    c = np.floor((x - box[:, 0]) / cell).astype(np.int64)
+    # lexsort: the last key is the primary one
+    return np.lexsort([x[:, 0]] + [c[:, a] for a in range(1, x.shape[1])])

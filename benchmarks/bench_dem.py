@@ -1,0 +1,114 @@
+"""Speed and memory of the numba DEM engine (issue 3). Prints one line of figures per case.
+
+Cases
+-----
+* ``step``: ns per particle-step of the whole engine step (contacts, walls, servo, damping,
+  integration, neighbour-list checks and rebuilds) on dense jammed packings, N = 2k, 8k, 32k,
+  2D and 3D, 1 and 2 threads, friction 1, walls servo-held at 1 MPa.
+* ``neigh``: one Verlet-list build by the numba cell list and by scipy's cKDTree.
+* ``case1``: wall time of one paper case-1 evaluation (1833 discs r = 0.1 m, initial friction
+  0.1, 1 MPa, Kn = 1e8, Ks = 5e7: generate, compact, both tests).
+* ``memory``: peak RSS of this process and the engine's bytes per particle, with the estimate for
+  a 1e6-sphere packing.
+
+Usage: ``nice -n 10 python benchmarks/bench_dem.py [--quick]`` (``--quick``: N = 2k, 8k only).
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import time
+
+import numba
+import numpy as np
+
+from simulators.dem.options import resolve
+from simulators.dem.simulator import NumbaDEM
+from simulators.dem.state import DEMState
+from simulators.dem._neighbours import build_pairs
+from simulators.measure import measure_elastic
+from simulators.packing import Material
+from simulators.spec import PackingSpec, RadiusSpec, TestParams
+
+
+def dense_packing(dim: int, n: int):
+    r = 0.1 if dim == 2 else 0.25
+    spec = PackingSpec(dim=dim, n=n, radius=RadiusSpec("uniform", 0.8 * r, 1.2 * r), seed=1,
+                       material=Material(kn=1e8, ks=5e7, friction=0.1), stress_tolerance=0.05,
+                       unbalanced_tolerance=1e-2, options={"threads": 2})
+    return NumbaDEM().make_packing(spec)
+
+
+def state_bytes(st: DEMState) -> int:
+    return sum(a.nbytes for a in vars(st).values() if isinstance(a, np.ndarray))
+
+
+def bench_step(p, threads: int, target_work: float = 2e7) -> tuple[float, DEMState]:
+    st = DEMState.from_packing(p, p.material.replace(friction=1.0), resolve({"threads": threads}))
+    st.wall_mode[:] = 2
+    st.wall_target[:] = p.stress
+    st.run(50)
+    steps = max(int(target_work / p.n), 200)
+    r0 = st.rebuilds
+    t = time.perf_counter()
+    st.run(steps)
+    dt = time.perf_counter() - t
+    return dt / steps / p.n * 1e9, st, st.rebuilds - r0, steps
+
+
+def bench_neigh(p, method: str) -> float:
+    x, r = np.ascontiguousarray(p.positions), np.ascontiguousarray(p.radii)
+    skin = 0.2 * float(r.mean())
+    build_pairs(x, r, skin, method)
+    t = time.perf_counter()
+    for _ in range(5):
+        build_pairs(x, r, skin, method)
+    return (time.perf_counter() - t) / 5 * 1e3
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args()
+    ns = (2000, 8000) if args.quick else (2000, 8000, 32000)
+    print(f"numba {numba.__version__}, {numba.config.NUMBA_NUM_THREADS} threads available, "
+          f"layer {numba.config.THREADING_LAYER}")
+    largest = None
+    for dim in (2, 3):
+        for n in ns:
+            t = time.perf_counter()
+            p = dense_packing(dim, n)
+            tp = time.perf_counter() - t
+            figs = []
+            for th in (1, 2):
+                ns_ps, st, rb, steps = bench_step(p, th)
+                figs.append(f"{th} thread{'s' if th > 1 else ''} {ns_ps:6.1f} ns")
+            pairs = len(st.pi) / n
+            print(f"step   dim {dim} N {n:6d}: " + ", ".join(figs) + f" per particle-step "
+                  f"({steps} steps, {rb} rebuilds, {pairs:.2f} Verlet pairs/particle, porosity "
+                  f"{p.porosity:.3f}, packing made in {tp:.1f} s)")
+            cl, kd = bench_neigh(p, "cells"), bench_neigh(p, "kdtree")
+            print(f"neigh  dim {dim} N {n:6d}: cells {cl:7.2f} ms, kdtree {kd:7.2f} ms per build")
+            largest = (dim, n, st)
+    dim, n, st = largest
+    bpp = state_bytes(st) / n
+    # 3D Verlet pairs per particle grow little with N; arrays scale linearly
+    print(f"memory peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB; engine state "
+          f"{bpp:.0f} B/particle at dim {dim} N {n} -> 1e6 spheres ~ {bpp * 1e6 / 2**30:.2f} GiB of state "
+          "(plus the neighbour build's temporaries, about the same again)")
+    t = time.perf_counter()
+    spec = PackingSpec(dim=2, n=1833, radius=RadiusSpec("mono", 0.1), seed=1,
+                       material=Material(kn=1e8, ks=5e7, friction=0.1))
+    sim = NumbaDEM()
+    p = sim.make_packing(spec)
+    tp = time.perf_counter() - t
+    res = measure_elastic(sim, p, TestParams(kn=1e8, ks=5e7), "paper")
+    tt = time.perf_counter() - t
+    print(f"case1  1833 discs: {tt:.1f} s total (compaction {tp:.1f} s, {p.meta['steps']} steps; both tests "
+          f"{tt - tp:.1f} s, {res.constant.steps + res.fixed.steps} steps); E {res.E:.4g} Pa, nu {res.nu:.4f} "
+          f"(paper), porosity {p.porosity:.4f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,38 @@
+"""Verlet lists (numba cell list, cKDTree) against brute force; history carried over rebuilds."""
+
+import numpy as np
+import pytest
+
+from simulators.dem._neighbours import build_pairs, csr, merge_history
+
+
+def brute(x, r, skin):
+    n = len(r)
+    out = [(i, j) for i in range(n) for j in range(i + 1, n)
+           if np.sum((x[j] - x[i]) ** 2) < (r[i] + r[j] + skin) ** 2]
+    return np.array(out, np.int64).reshape(-1, 2)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("method", ["cells", "kdtree"])
+def test_pairs_equal_brute_force(dim, method):
+    rng = np.random.default_rng(dim)
+    n = 300
+    x = rng.uniform(0, 2.0, (n, dim)) * np.array([1.0, 0.5, 0.7][:dim])
+    r = rng.uniform(0.03, 0.09, n)
+    i, j = build_pairs(x, r, 0.02, method)
+    ref = brute(x, r, 0.02)
+    assert len(ref) > n / 2
+    assert np.array_equal(np.stack([i, j], 1), ref)  # same pairs, same (i, j) order
+
+
+def test_history_merge_and_csr():
+    oi, oj = np.array([0, 0, 2, 3]), np.array([1, 4, 3, 4])
+    os_ = np.arange(8.0).reshape(4, 2) + 1
+    ni, nj = np.array([0, 1, 2, 3]), np.array([4, 2, 3, 4])
+    s = merge_history(oi, oj, os_, ni, nj)
+    assert np.array_equal(s, [[3, 4], [0, 0], [5, 6], [7, 8]])
+    offs, pidx = csr(5, ni, nj)
+    # particle 4 is j of pairs 0 and 3; particle 0 is i of pair 0
+    assert sorted(pidx[offs[4]:offs[5]].tolist()) == [0, 3]
+    assert pidx[offs[0]:offs[1]].tolist() == [-1]
