@@ -46,6 +46,7 @@ def main() -> None:
     ap.add_argument("--max-evals", type=int, default=12)
     ap.add_argument("--tables", action="store_true", help="print every evaluation")
     ap.add_argument("--noise", action="store_true", help="measure evaluation noise instead")
+    ap.add_argument("--confirm", metavar="SIM", help="re-evaluate the final Kn, Ks once with this simulator")
     a = ap.parse_args()
     sim = get_simulator(a.simulator)
     tmp = tempfile.mkdtemp(prefix="stiffcal-bench-")
@@ -71,6 +72,14 @@ def main() -> None:
                   f"nfev={res.nfev} success={res.success} L={res.fun:.3e} Kn={res.x['kn']:.6g} "
                   f"Ks={res.x['ks']:.6g} E={h.E:.6g} nu={h.nu:.4f} pack_s={t_pack:.1f} calib_s={dt:.1f}",
                   flush=True)
+            if a.confirm:
+                from calib.calibrate import make_target as _mt
+
+                c = measure_elastic(get_simulator(a.confirm), packing,
+                                    TestParams(kn=res.x["kn"], ks=res.x["ks"], stress=s.stress), _mt(s).convention)
+                eE, enu, L = _mt(s).errors(c.E, c.nu)
+                print(f"  confirm simulator={a.confirm} E={c.E:.6g} nu={c.nu:.4f} E_err={eE:+.4f} "
+                      f"nu_err={enu:+.4f} L={L:.3e}", flush=True)
             if a.tables:
                 for e in res.history:
                     print(f"  {e.index:>2} Kn={e.kn:>12.0f} Ks={e.ks:>12.0f} E={e.E:>12.0f} nu={e.nu:.3f} "

@@ -1,19 +1,23 @@
 """A calibration method that uses the scaling of the linear contact model (beyond the paper).
 
-At a fixed packing the linear contact model has no length or force scale of its own besides the
-stiffnesses, so (up to the prestress terms, of order confining stress / modulus)
+At a fixed packing the linear contact model has no force scale of its own besides the
+stiffnesses, so, up to the prestress terms (of order confining stress / modulus),
 
     E*(Kn, Ks) = Kn g(Ks/Kn),        nu*(Kn, Ks) = h(Ks/Kn).
 
-The method therefore iterates on ``u = ln(Ks/Kn)`` and the stiffness scale separately:
+The method therefore works in the variables ``x = (s, u) = (ln Kn, ln(Ks/Kn))`` on the residuals
+``r = (ln(E*/E), nu*/nu - 1)`` with a quasi-Newton (Broyden) iteration:
 
-* ``u``: a secant step on ``nu*(u)`` through the last two evaluations; with only one (or a
-  degenerate secant) the slope of the analytical model ``dnu/du`` is used instead;
-* ``Kn``: the measured ``E*/(Kn g_model(u))`` is taken as a correction factor ``c`` of the
-  analytical model, and ``Kn = E / (c g_model(u_next))``. With ``u`` unchanged this is the exact
-  rescaling ``Kn := Kn E / E*``.
+* the first Jacobian is the analytical model's (``homog.kinematic``): ``d ln E/ds = 1``,
+  ``d ln E/du = g'/g``, ``d nu/ds = 0``, ``d nu/du = h'``; the scaling law makes the first
+  column exact;
+* each evaluation updates the Jacobian by Broyden's rank-one secant formula, so the measured
+  response (prestress terms included) replaces the model's as the run goes;
+* steps are limited to a trust radius in ``x`` (halved when a step makes L worse, in which
+  case the next step starts again from the best point).
 
-With E alone (``beta2 = 0``) ``u`` stays at its first-guess value and only the scale moves.
+With E alone (``beta2 = 0``) only ``s`` moves: a secant iteration on ``ln E*`` against
+``ln Kn`` whose first slope, 1, is the scaling law itself.
 """
 
 from __future__ import annotations
@@ -21,11 +25,13 @@ from __future__ import annotations
 import math
 from typing import Callable
 
+import numpy as np
+
 from .problem import Target
 from .result import CalibrationResult, Evaluation, finish
 
 U_MIN, U_MAX = math.log(1e-3), math.log(10.0)
-MAX_DU = 1.5
+TRUST0 = 0.7
 
 
 def scaled_solve(evaluate: Callable[[float, float], Evaluation], k0: tuple[float, float], target: Target,
@@ -41,63 +47,93 @@ def scaled_solve(evaluate: Callable[[float, float], Evaluation], k0: tuple[float
         First guess, N/m.
     target : Target
     model : callable
-        ``(kn, ks) -> (E, nu)`` analytical model in the target's convention (its shape in
-        ``Ks/Kn`` guides the steps; its level is corrected by the measurements).
+        ``(kn, ks) -> (E, nu)`` analytical model in the target's convention; only its shape in
+        ``Ks/Kn`` is used (the first Jacobian).
     tol : float
         Stop when ``L < tol``.
     max_evals : int
         Budget of evaluations (the first guess included).
     """
     hist: list[Evaluation] = []
+    two = target.uses_nu
 
-    def run(kn: float, ks: float) -> Evaluation:
-        ev = evaluate(kn, ks)
+    def run(x: np.ndarray) -> Evaluation:
+        kn = math.exp(x[0])
+        ev = evaluate(kn, kn * math.exp(x[1]))
         hist.append(ev)
         if callback:
             callback(ev)
         return ev
 
-    def g_model(u: float) -> float:
-        return model(1.0, math.exp(u))[0]
+    def resid(ev: Evaluation) -> np.ndarray:
+        rE = math.log(ev.E / target.E) if ev.E > 0 else float("nan")
+        return np.array([rE, ev.nu / target.nu - 1.0]) if two else np.array([rE])
 
-    def nu_slope_model(u: float) -> float:
-        h = 1e-4
-        return (model(1.0, math.exp(u + h))[1] - model(1.0, math.exp(u - h))[1]) / (2 * h)
-
-    kn, ks = k0
-    cur = run(kn, ks)
+    x = np.array([math.log(k0[0]), math.log(k0[1] / k0[0])])
+    J = _model_jacobian(model, x[1], target) if two else np.array([[1.0]])
+    cur = run(x)
+    r = resid(cur)
+    best_x, best_r, best = x.copy(), r.copy(), cur
+    trust = TRUST0
     nit = 0
-    pinned = 0
-    while cur.error >= tol:
-        if not math.isfinite(cur.error):
+    while best.error >= tol:
+        if not np.all(np.isfinite(r)):
             return finish(hist, 2, nit, "the tests failed at this point (non-finite E* or nu*)", "scaled")
         if len(hist) >= max_evals:
             return finish(hist, 1, nit, f"evaluation budget of {max_evals} spent without L < {tol:g}", "scaled")
-        u = math.log(cur.ks / cur.kn)
-        u_next = u
-        if target.uses_nu:
-            slope = None
-            prev = next((h for h in reversed(hist[:-1])
-                         if abs(math.log(h.ks / h.kn) - u) > 1e-9 and math.isfinite(h.nu)), None)
-            ms = nu_slope_model(u)
-            if prev is not None:
-                s = (cur.nu - prev.nu) / (u - math.log(prev.ks / prev.kn))
-                if s != 0.0 and math.copysign(1.0, s) == math.copysign(1.0, ms):
-                    slope = s
-            if slope is None:
-                slope = ms
-            du = (target.nu - cur.nu) / slope if slope != 0.0 else 0.0
-            du = max(-MAX_DU, min(MAX_DU, du))
-            u_next = max(U_MIN, min(U_MAX, u + du))
-            if u_next in (U_MIN, U_MAX) and u in (U_MIN, U_MAX):
-                pinned += 1
-                if pinned >= 2:
-                    return finish(hist, 2, nit, f"target nu = {target.nu:g} is out of reach: Ks/Kn pinned at "
-                                              f"{math.exp(u_next):.3g} with nu* = {cur.nu:.4g}", "scaled")
-        c = cur.E / (cur.kn * g_model(u))
-        kn = target.E / (c * g_model(u_next))
-        ks = kn * math.exp(u_next)
-        cur = run(kn, ks)
+        try:
+            step = -np.linalg.solve(J, best_r)
+        except np.linalg.LinAlgError:
+            J = _model_jacobian(model, best_x[1], target) if two else np.array([[1.0]])
+            step = -np.linalg.solve(J, best_r)
+        if two:
+            n = float(np.max(np.abs(step)))
+            if n > trust:
+                step *= trust / n
+            x_new = best_x + step
+            x_new[1] = min(max(x_new[1], U_MIN), U_MAX)
+        else:
+            step[0] = max(-trust, min(trust, step[0]))
+            x_new = np.array([best_x[0] + step[0], best_x[1]])
+        dx = (x_new - best_x)[: 2 if two else 1]
+        if float(np.max(np.abs(dx))) < 1e-12:
+            return finish(hist, 2, nit, "the step vanished: the target is out of reach of Ks/Kn in "
+                                        f"[{math.exp(U_MIN):g}, {math.exp(U_MAX):g}]", "scaled")
+        cur = run(x_new)
+        r = resid(cur)
         nit += 1
-    return finish(hist, 0, nit, f"converged: L = {cur.error:.3g} < {tol:g}", "scaled")
+        if np.all(np.isfinite(r)):
+            dr = r - best_r
+            J = J + np.outer(dr - J @ dx, dx) / float(dx @ dx)  # Broyden's rank-one update
+            if two:
+                J = _keep_sane(J, _model_jacobian(model, x_new[1], target))
+        if cur.error < best.error:
+            best_x, best_r, best = x_new, r, cur
+            trust = min(TRUST0, 2 * trust)
+        else:
+            trust *= 0.5
+    return finish(hist, 0, nit, f"converged: L = {best.error:.3g} < {tol:g}", "scaled")
 
+
+def _model_jacobian(model, u: float, target: Target) -> np.ndarray:
+    """``d(ln E, nu/nu_t)/d(s, u)`` of the analytical model at ``u`` (the first column exact)."""
+    h = 1e-4
+    Ep, nup = model(1.0, math.exp(u + h))
+    Em, num = model(1.0, math.exp(u - h))
+    return np.array([[1.0, (math.log(Ep) - math.log(Em)) / (2 * h)],
+                     [0.0, (nup - num) / (2 * h) / target.nu]])
+
+
+def _keep_sane(J: np.ndarray, Jm: np.ndarray) -> np.ndarray:
+    """Keep the measured ``d nu/du`` of the model's sign and at least a tenth of its size.
+
+    A secant through two noisy or nearly equal nu* values can give a slope near zero (a wild
+    step) or of the wrong sign; the model's slope bounds it from below.
+    """
+    J = J.copy()
+    m = Jm[1, 1]
+    if m != 0.0 and (J[1, 1] * m <= 0 or abs(J[1, 1]) < 0.1 * abs(m)):
+        J[1, 1] = 0.1 * m if J[1, 1] * m > 0 else m
+    if abs(J[0, 0] - 1.0) > 0.5:  # E ~ Kn at fixed ratio: the measured slope stays near 1
+        J[0, 0] = 1.0 + 0.5 * math.copysign(1.0, J[0, 0] - 1.0)
+    return J
