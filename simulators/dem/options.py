@@ -19,8 +19,11 @@ option                 default    meaning
                                   sqrt(m/Kn)
 ``check_every``        200        steps between convergence checks (fixed: results do not
                                   depend on wall-clock timing)
-``eq_stress_tol``      1e-3       test re-equilibration: relative wall-stress tolerance
-``eq_unbalanced_tol``  1e-4       test re-equilibration: unbalanced-force ratio
+``eq_stress_tol``      1e-4       test re-equilibration: relative wall-stress tolerance
+``eq_unbalanced_tol``  1e-5       test re-equilibration: unbalanced-force ratio (tight, so that
+                                  where the step count changes between two Kn, Ks the results
+                                  jump by little: ~1e-3 of the slope at 1e-4/1e-5 on 200 discs)
+``eq_min_steps``       1000       test re-equilibration: minimum steps
 ``eq_max_steps``       400000     test re-equilibration step budget
 ``load_time``          40         default loading duration in units of (box side / 2 r_mean)
                                   contact times; sets the default strain rate
@@ -44,8 +47,9 @@ DEFAULTS: dict[str, Any] = {
     "servo_gain": 0.5,
     "servo_vmax": 0.01,
     "check_every": 200,
-    "eq_stress_tol": 1e-3,
-    "eq_unbalanced_tol": 1e-4,
+    "eq_stress_tol": 1e-4,
+    "eq_unbalanced_tol": 1e-5,
+    "eq_min_steps": 1000,
     "eq_max_steps": 400_000,
     "load_time": 40.0,
     "samples": 60,
@@ -76,6 +80,8 @@ def resolve(options: Mapping[str, Any] | None) -> dict[str, Any]:
     check_positive("eq_stress_tol", opts["eq_stress_tol"])
     check_positive("eq_unbalanced_tol", opts["eq_unbalanced_tol"])
     check_range("eq_max_steps", opts["eq_max_steps"], 1, 1e10)
+    check_range("eq_min_steps", opts["eq_min_steps"], 0, 1e10)
+    opts["eq_min_steps"] = int(opts["eq_min_steps"])
     opts["eq_max_steps"] = int(opts["eq_max_steps"])
     check_positive("load_time", opts["load_time"])
     check_range("samples", opts["samples"], 4, 100000)

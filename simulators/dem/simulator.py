@@ -84,7 +84,7 @@ class NumbaDEM(Simulator):
         state = DEMState.from_packing(packing, material, opts)
         eq_steps = procedures.equilibrate(
             state, stress, opts["eq_stress_tol"], opts["eq_unbalanced_tol"], opts["eq_max_steps"],
-            opts["check_every"], f"{test} equilibrium", progress)
+            opts["check_every"], f"{test} equilibrium", progress, min_steps=opts["eq_min_steps"])
         start = state.to_packing(stress, dict(packing.meta), material)
         contacts = state.contact_list()
         stats = packing_stats(start, contacts)

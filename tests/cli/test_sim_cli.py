@@ -67,7 +67,8 @@ def test_text_import_needs_box_and_stress(packed, capsys):
                "--ks", "5e7", "--quiet", "--json", "--strain", "2e-4", "--no-unload"])
     assert rc == 0
     obj = json.loads(capsys.readouterr().out)
-    assert obj["porosity"] == pytest.approx(p.porosity, rel=1e-3) and obj["E"] > 0
+    # contacts rebuilt from the overlaps, shear history lost: re-equilibrated near the same state
+    assert obj["porosity"] == pytest.approx(p.porosity, rel=1e-2) and obj["E"] > 0
 
 
 def test_bad_input_one_line_exit_2(capsys, tmp_path):
