@@ -57,7 +57,7 @@ def dem_packing(dim: int, n: int) -> Packing:
     from simulators.dem.simulator import NumbaDEM
     from simulators.spec import PackingSpec, RadiusSpec
 
-    spec = PackingSpec(dim=dim, n=n, radius=RadiusSpec("uniform", 0.8e-3, 1.2e-3), seed=1,
+    spec = PackingSpec(dim=dim, n=n, radius=RadiusSpec("uniform", 0.08, 0.12), seed=1,  # paper-like
                        material=Material(kn=KN, ks=KS, friction=0.1))
     return NumbaDEM().make_packing(spec)
 

@@ -112,6 +112,11 @@ class LinearResponse(Simulator):
         sliding = int(np.count_nonzero(ft_end > params.friction * np.maximum(fn_end, 0.0)))
         opened = int(np.count_nonzero(fn_end <= 0))
 
+        if sliding + opened > 0.01 * max(net.m, 1):
+            log.warning("linear %s: at strain %g, %d of %d contacts would slide and %d open; the "
+                        "small-strain response is not what a dynamic test at this strain measures "
+                        "(overlaps are too small for this strain: lower params.strain)",
+                        test, params.strain, sliding, net.m, opened)
         contacts = ContactList(i=net.i, j=net.j, branch=net.branch, normal_force=net.fn,
                                shear_force=net.shear)
         stats = packing_stats(packing, contacts)

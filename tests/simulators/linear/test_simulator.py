@@ -156,3 +156,14 @@ def test_solvers_agree(packing):
     out = [wall_response(net, "constant_stress", KN, KS, KN, 1e6, method=m).slope
            for m in ("splu", "spsolve", "splu-colamd", "cg")]
     assert np.ptp(out) < 1e-9 * out[0]
+
+
+def test_warns_when_the_strain_is_too_large_for_the_overlaps(packing, caplog):
+    """Overlaps here are ~4e-3 r: at 5% strain most contacts would open; the engine says so."""
+    sim = LinearResponse()
+    small = sim.run_test(packing, "constant_stress", TestParams(kn=KN, ks=KS, strain=1e-6))
+    assert small.extra["opening_at_strain"] == 0
+    with caplog.at_level("WARNING", logger="simulators.linear.simulator"):
+        big = sim.run_test(packing, "constant_stress", TestParams(kn=KN, ks=KS, strain=0.05))
+    assert big.extra["opening_at_strain"] + big.extra["sliding_at_strain"] > 0.01 * big.extra["contacts_used"]
+    assert "not what a dynamic test" in caplog.text
