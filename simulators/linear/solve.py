@@ -35,7 +35,8 @@ RESIDUAL_TOL = 1e-6
 
 
 def solve_symmetric(K: sp.spmatrix, b: np.ndarray, method: str = "auto",
-                    fallback: np.ndarray | None = None, dim: int = 2) -> tuple[np.ndarray, dict]:
+                    fallback: np.ndarray | None = None, dim: int = 2,
+                    guess: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
     """Solve ``K x = b`` for a symmetric sparse ``K``.
 
     If the factorisation finds ``K`` singular and ``fallback`` is given, ``diag(fallback)`` is
@@ -54,6 +55,9 @@ def solve_symmetric(K: sp.spmatrix, b: np.ndarray, method: str = "auto",
         Diagonal regularisation used only if ``K`` is singular.
     dim : int
         Spatial dimension (for ``"auto"``).
+    guess : ndarray, shape of ``b``, optional
+        Starting point of CG (the affine displacement field removes the smooth part of the
+        error, which Jacobi-CG is slowest to reduce).
 
     Returns
     -------
@@ -75,7 +79,7 @@ def solve_symmetric(K: sp.spmatrix, b: np.ndarray, method: str = "auto",
         return np.zeros_like(b), {"method": method, "seconds": 0.0, "residual": 0.0, "regularised": False}
     t0 = time.perf_counter()
     try:
-        x = _factor_solve(sp.csc_matrix(K), b, method)
+        x = _factor_solve(sp.csc_matrix(K), b, method, guess)
         regularised = False
     except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
         if fallback is None:
@@ -83,7 +87,7 @@ def solve_symmetric(K: sp.spmatrix, b: np.ndarray, method: str = "auto",
                            "has a mechanism the rattler filter did not catch (is it jammed?)") from None
         log.info("singular stiffness matrix (%s); retrying with the rotational regularisation", exc)
         try:
-            x = _factor_solve(sp.csc_matrix(K + sp.diags(fallback)), b, method)
+            x = _factor_solve(sp.csc_matrix(K + sp.diags(fallback)), b, method, guess)
         except RuntimeError as exc2:
             raise RunError(f"the stiffness matrix ({n} unknowns) is singular even with the "
                            f"rotational regularisation ({exc2}); is the packing jammed?") from None
@@ -98,7 +102,7 @@ def solve_symmetric(K: sp.spmatrix, b: np.ndarray, method: str = "auto",
     return x, {"method": method, "seconds": dt, "residual": res, "regularised": regularised}
 
 
-def _factor_solve(A: sp.csc_matrix, b: np.ndarray, method: str) -> np.ndarray:
+def _factor_solve(A: sp.csc_matrix, b: np.ndarray, method: str, guess: np.ndarray | None = None) -> np.ndarray:
     """One factorisation and solve; raises RuntimeError if ``A`` is found singular."""
     if method == "splu":
         lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
@@ -107,7 +111,7 @@ def _factor_solve(A: sp.csc_matrix, b: np.ndarray, method: str) -> np.ndarray:
     if method == "splu-colamd":
         return spla.splu(A, permc_spec="COLAMD").solve(b)
     if method == "cg":
-        return _cg(A, b)
+        return _cg(A, b, guess)
     with warnings.catch_warnings():
         warnings.simplefilter("error", spla.MatrixRankWarning)
         try:
@@ -119,19 +123,22 @@ def _factor_solve(A: sp.csc_matrix, b: np.ndarray, method: str) -> np.ndarray:
     return x.reshape(b.shape)
 
 
-def _cg(A: sp.csc_matrix, b: np.ndarray) -> np.ndarray:
+def _cg(A: sp.csc_matrix, b: np.ndarray, guess: np.ndarray | None = None) -> np.ndarray:
     """Jacobi-preconditioned conjugate gradients, column by column."""
     A = sp.csr_matrix(A)
     d = A.diagonal()
     if np.any(d <= 0):
         raise RuntimeError("non-positive diagonal entry: the matrix is not positive definite")
-    M = sp.diags(1.0 / d)
+    dinv = 1.0 / d
+    M = spla.LinearOperator(A.shape, matvec=lambda v: dinv * v.reshape(-1), dtype=float)
     B = b.reshape(len(b), -1)
     X = np.zeros_like(B)
+    G = None if guess is None else guess.reshape(B.shape)
     for k in range(B.shape[1]):
         if not np.any(B[:, k]):
             continue
-        x, info = spla.cg(A, B[:, k], rtol=CG_RTOL, atol=0.0, maxiter=max(2000, 4 * A.shape[0]), M=M)
+        x0 = None if G is None else G[:, k]
+        x, info = spla.cg(A, B[:, k], x0=x0, rtol=CG_RTOL, atol=0.0, maxiter=max(2000, 4 * A.shape[0]), M=M)
         if info != 0:
             raise RuntimeError(f"conjugate gradients did not converge ({info} iterations)")
         X[:, k] = x

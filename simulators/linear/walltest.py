@@ -37,6 +37,9 @@ from .network import ContactNetwork
 from .solve import solve_symmetric
 from .stability import held_subset
 
+#: Lateral strain ratio of the affine starting point of iterative solves.
+GUESS_NU = 0.2
+
 #: Relative rotational regularisation used only if the matrix is singular (gear modes).
 REGULARISATION = 1e-12
 
@@ -157,7 +160,17 @@ def wall_response(net: ContactNetwork, test: str, kn: float, ks: float, kw: floa
     # rotational zero modes (gear modes of bipartite clusters) carry no load: regularise if met
     reg = np.zeros(size)
     reg[N * dim: N * ndp] = REGULARISATION * max(ks, kn) * np.repeat(net.radii, nr) ** 2
-    xf, info = solve_symmetric(Kff, rhs, method, fallback=reg[fi], dim=dim)
+    # affine starting point (for CG): uniform axial shortening, lateral expansion nu ~ 0.2
+    guess = xp.copy()
+    xc = net.positions - net.positions.mean(axis=0)
+    gu = np.zeros((N, dim))
+    gu[:, ax] = -xc[:, ax]
+    if constant:
+        for b in lat:
+            gu[:, b] = GUESS_NU * (net.positions[:, b] - net.positions[:, b].min())
+            guess[wdof[2 * b + 1]] = GUESS_NU * L[b]
+    guess[: N * dim] = gu.reshape(-1)
+    xf, info = solve_symmetric(Kff, rhs, method, fallback=reg[fi], dim=dim, guess=guess[fi])
     x = xp.copy()
     x[fi] = xf
 
