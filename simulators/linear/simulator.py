@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import logging
 import time
+import weakref
 
 import numpy as np
 
@@ -31,7 +32,7 @@ from ..results import TestResult
 from ..spec import TESTS, ProgressFn, TestParams
 from .network import network_from_packing
 from .solve import METHODS
-from .walltest import PrestressTerms, wall_response
+from .walltest import PrestressTerms, assemble_network, wall_response
 
 log = logging.getLogger(__name__)
 
@@ -39,6 +40,25 @@ log = logging.getLogger(__name__)
 SAMPLES = 5
 
 _OPTIONS = ("solver", "geometric", "follower", "current_area")
+
+# The two tests of a packing share its network and stiffness matrix. A one-entry memo keyed on
+# the (immutable) packing object and the stiffnesses keeps the second test from rebuilding them;
+# it is a cache of a pure function, so results do not depend on it.
+_MEMO: dict = {}
+
+
+def _network_and_matrix(packing: Packing, scale: float, kn: float, ks: float, kw: float, geometric: bool):
+    key = (id(packing), scale, kn, ks, kw, geometric)
+    ref = _MEMO.get("ref")
+    if _MEMO.get("key") == key and ref is not None and ref() is packing:
+        return _MEMO["net"], _MEMO["assembled"]
+    net = network_from_packing(packing)
+    if scale != 1.0:
+        net = net.scaled(scale)
+    asm = assemble_network(net, kn, ks, kw, geometric)
+    _MEMO.clear()
+    _MEMO.update(ref=weakref.ref(packing), key=key, net=net, assembled=asm)
+    return net, asm
 
 
 def _options(params: TestParams) -> tuple[str, PrestressTerms]:
@@ -87,7 +107,6 @@ class LinearResponse(Simulator):
         t0 = time.perf_counter()
         if progress:
             progress(f"linear {test}", 0, 1)
-        net = network_from_packing(packing)
         scale = 1.0
         confining = packing.stress if params.stress is None else params.stress
         if params.stress is not None and params.stress != packing.stress:
@@ -95,9 +114,9 @@ class LinearResponse(Simulator):
                 raise SetupError(f"stress = {params.stress!r} was requested but the packing has "
                                  "stress 0, so its forces cannot be scaled; compact it first")
             scale = params.stress / packing.stress
-            net = net.scaled(scale)
         kw = params.kn if params.wall_kn is None else params.wall_kn
-        r = wall_response(net, test, params.kn, params.ks, kw, confining, terms, solver)
+        net, asm = _network_and_matrix(packing, scale, params.kn, params.ks, kw, terms.geometric)
+        r = wall_response(net, test, params.kn, params.ks, kw, confining, terms, solver, assembled=asm)
 
         eps = np.linspace(0.0, params.strain, SAMPLES)
         if params.unload:

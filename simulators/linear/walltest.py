@@ -32,10 +32,10 @@ import scipy.sparse as sp
 
 from ..errors import SetupError
 from ..spec import TESTS
-from .assembly import assemble, contact_rows, n_dofs, nrot_of, row_values, tangent_basis, wall_rows
+from .assembly import Rows, assemble, contact_rows, n_dofs, nrot_of, row_values, tangent_basis, wall_rows
 from .network import ContactNetwork
 from .solve import solve_symmetric
-from .stability import held_subset
+from .stability import Held, held_subset
 
 #: Lateral strain ratio of the affine starting point of iterative solves.
 GUESS_NU = 0.2
@@ -94,8 +94,35 @@ class WallResponse:
     solve: dict = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class Assembled:
+    """What both tests of one network share: the stability filter, the rows and ``K``."""
+
+    net: ContactNetwork
+    key: tuple
+    held: Held
+    sub: ContactNetwork
+    crow: Rows
+    wrow: Rows
+    K: sp.csr_matrix
+
+
+def assemble_network(net: ContactNetwork, kn: float, ks: float, kw: float,
+                     geometric: bool = True) -> Assembled:
+    """Filter ``net`` (:func:`~simulators.linear.stability.held_subset`) and assemble ``K``."""
+    if net.periodic:
+        raise SetupError("wall tests need a packing between walls, not a periodic cell")
+    held = held_subset(net, kn, ks, kw, geometric)
+    sub = net.subset(held.contacts, held.walls)
+    crow = contact_rows(sub, kn, ks, held.rot_basis, geometric)
+    wrow = wall_rows(sub, kw)
+    K = assemble([crow, wrow], n_dofs(net))
+    return Assembled(net, (float(kn), float(ks), float(kw), bool(geometric)), held, sub, crow, wrow, K)
+
+
 def wall_response(net: ContactNetwork, test: str, kn: float, ks: float, kw: float, confining: float,
-                  terms: PrestressTerms = PrestressTerms(), method: str = "auto") -> WallResponse:
+                  terms: PrestressTerms = PrestressTerms(), method: str = "auto",
+                  assembled: Assembled | None = None) -> WallResponse:
     """Solve one wall test of ``net`` for a unit axial strain.
 
     Parameters
@@ -110,6 +137,9 @@ def wall_response(net: ContactNetwork, test: str, kn: float, ks: float, kw: floa
     terms : PrestressTerms
     method : str
         Solver (:data:`simulators.linear.solve.METHODS`).
+    assembled : Assembled, optional
+        The result of :func:`assemble_network` for the same network and stiffnesses (so the
+        second test of a packing does not assemble again).
     """
     if test not in TESTS:
         raise SetupError(f"test = {test!r} is unknown; valid: {', '.join(TESTS)}")
@@ -122,11 +152,12 @@ def wall_response(net: ContactNetwork, test: str, kn: float, ks: float, kw: floa
     ax, lat = dim - 1, list(range(dim - 1))
     L = net.lengths
     V = float(np.prod(L))
-    held = held_subset(net, kn, ks, kw, terms.geometric)
-    sub = net.subset(held.contacts, held.walls)
-    crow = contact_rows(sub, kn, ks, held.rot_basis, terms.geometric)
-    wrow = wall_rows(sub, kw)
-    K = assemble([crow, wrow], size)
+    key = (float(kn), float(ks), float(kw), bool(terms.geometric))
+    if assembled is None:
+        assembled = assemble_network(net, kn, ks, kw, terms.geometric)
+    elif assembled.net is not net or assembled.key != key:
+        raise SetupError("assembled was made for another network or other stiffnesses")
+    held, sub, crow, wrow, K = assembled.held, assembled.sub, assembled.crow, assembled.wrow, assembled.K
 
     wdof = N * ndp + np.arange(2 * dim)
     constant = test == "constant_stress"

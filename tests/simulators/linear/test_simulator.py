@@ -167,3 +167,15 @@ def test_warns_when_the_strain_is_too_large_for_the_overlaps(packing, caplog):
         big = sim.run_test(packing, "constant_stress", TestParams(kn=KN, ks=KS, strain=0.05))
     assert big.extra["opening_at_strain"] + big.extra["sliding_at_strain"] > 0.01 * big.extra["contacts_used"]
     assert "not what a dynamic test" in caplog.text
+
+
+def test_shared_assembly_gives_the_same_answer(packing):
+    """The second test reuses the first one's matrix; a fresh copy of the packing does not."""
+    sim = LinearResponse()
+    params = TestParams(kn=KN, ks=KS)
+    sim.run_test(packing, "constant_stress", params)
+    reused = sim.run_test(packing, "fixed_lateral", params)
+    fresh = sim.run_test(packing.replace(), "fixed_lateral", params)
+    assert reused.slope == fresh.slope and reused.extra["unknowns"] == fresh.extra["unknowns"]
+    other = sim.run_test(packing, "fixed_lateral", params.replace(kn=2 * KN))
+    assert other.slope != reused.slope
