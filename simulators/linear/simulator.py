@@ -133,8 +133,8 @@ class LinearResponse(Simulator):
 
         if sliding + opened > 0.01 * max(net.m, 1):
             log.warning("linear %s: at strain %g, %d of %d contacts would slide and %d open; the "
-                        "small-strain response is not what a dynamic test at this strain measures "
-                        "(overlaps are too small for this strain: lower params.strain)",
+                        "linear response ignores both, so it is not what a dynamic test at this "
+                        "strain measures (compare at a smaller params.strain)",
                         test, params.strain, sliding, net.m, opened)
         contacts = ContactList(i=net.i, j=net.j, branch=net.branch, normal_force=net.fn,
                                shear_force=net.shear)
