@@ -25,6 +25,9 @@ option                 default    meaning
                                   jump by little: ~1e-3 of the slope at 1e-4/1e-5 on 200 discs)
 ``eq_min_steps``       1000       test re-equilibration: minimum steps
 ``eq_max_steps``       400000     test re-equilibration step budget
+``ramp_time``          50         retest with other stiffnesses: Kn, Ks, Kw are ramped
+                                  geometrically over ramp_time * (L / 2 r_mean) contact times
+                                  per e-fold of change, walls servo-held (quasi-static)
 ``load_time``          40         default loading duration in units of (box side / 2 r_mean)
                                   contact times; sets the default strain rate
 ``samples``            60         stress-strain samples per branch
@@ -51,6 +54,7 @@ DEFAULTS: dict[str, Any] = {
     "eq_unbalanced_tol": 1e-5,
     "eq_min_steps": 1000,
     "eq_max_steps": 400_000,
+    "ramp_time": 50.0,
     "load_time": 40.0,
     "samples": 60,
 }
@@ -84,6 +88,7 @@ def resolve(options: Mapping[str, Any] | None) -> dict[str, Any]:
     opts["eq_min_steps"] = int(opts["eq_min_steps"])
     opts["eq_max_steps"] = int(opts["eq_max_steps"])
     check_positive("load_time", opts["load_time"])
+    check_positive("ramp_time", opts["ramp_time"])
     check_range("samples", opts["samples"], 4, 100000)
     opts["samples"] = int(opts["samples"])
     return opts

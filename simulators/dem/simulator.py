@@ -81,7 +81,11 @@ class NumbaDEM(Simulator):
         t0 = time.perf_counter()
         stress = packing.stress if params.stress is None else float(params.stress)
         material = params.material(packing.material)
-        state = DEMState.from_packing(packing, material, opts)
+        old = packing.material
+        start_mat = material.replace(kn=old.kn, ks=old.ks, wall_kn=old.kw)
+        state = DEMState.from_packing(packing, start_mat, opts)
+        ramp_steps = procedures.ramp_stiffness(state, material, stress, opts["ramp_time"],
+                                               f"{test} stiffness ramp", progress)
         eq_steps = procedures.equilibrate(
             state, stress, opts["eq_stress_tol"], opts["eq_unbalanced_tol"], opts["eq_max_steps"],
             opts["check_every"], f"{test} equilibrium", progress, min_steps=opts["eq_min_steps"])
@@ -103,8 +107,8 @@ class NumbaDEM(Simulator):
             test=test, dim=packing.dim, axial_strain=cv.axial_strain, axial_stress=cv.axial_stress,
             lateral_strain=cv.lateral_strain, lateral_stress=cv.lateral_stress, n_loading=nl,
             slope=slope, lateral_ratio=float(lat), slope_unload=su, returned=ret, stats=stats,
-            contacts=contacts, steps=int(eq_steps + cv.steps), wall_time=time.perf_counter() - t0,
+            contacts=contacts, steps=int(ramp_steps + eq_steps + cv.steps), wall_time=time.perf_counter() - t0,
             engine=self.name,
-            extra={"dt": state.dt, "equilibrium_steps": int(eq_steps), "loading_steps": int(cv.steps),
+            extra={"dt": state.dt, "equilibrium_steps": int(eq_steps), "ramp_steps": int(ramp_steps), "loading_steps": int(cv.steps),
                    "strain_rate": rate, "stress": stress, "rebuilds": int(state.rebuilds),
                    "unbalanced_end": ub, "kinetic_energy_end": ke})

@@ -129,3 +129,25 @@ def test_3d_packing_tests(packing3d):
     assert res.nu == pytest.approx(res.nu_direct, abs=0.05)
     assert res.constant.contacts.branch.shape[1] == 3
     assert res.constant.engine == "numba" and res.constant.steps > 0
+
+
+def test_stiffness_ramp_is_reversible(packing2d):
+    """Retest with other stiffnesses: the quasi-static ramp Kn -> 2.5 Kn -> Kn returns the state."""
+    from simulators.dem import procedures
+    from simulators.dem.options import resolve
+    from simulators.dem.state import DEMState
+
+    m0 = packing2d.material.replace(friction=1.0)
+    st = DEMState.from_packing(packing2d, m0, resolve({}))
+    procedures.equilibrate(st, 1e6, 1e-4, 1e-5, 400_000, 200, "eq", min_steps=1000)
+    area0, nc0 = float(np.prod(st.box[:, 1] - st.box[:, 0])), st.contact_list().n
+    stiff = m0.replace(kn=2.5 * m0.kn, wall_kn=2.5 * m0.kn)
+    assert procedures.ramp_stiffness(st, stiff, 1e6, 50.0, "up") > 0
+    procedures.equilibrate(st, 1e6, 1e-4, 1e-5, 400_000, 200, "eq", min_steps=1000)
+    area1 = float(np.prod(st.box[:, 1] - st.box[:, 0]))
+    assert area1 > area0  # smaller overlaps under the same stress
+    procedures.ramp_stiffness(st, m0, 1e6, 50.0, "down")
+    procedures.equilibrate(st, 1e6, 1e-4, 1e-5, 400_000, 200, "eq", min_steps=1000)
+    assert float(np.prod(st.box[:, 1] - st.box[:, 0])) == pytest.approx(area0, rel=1e-3)
+    assert abs(st.contact_list().n - nc0) <= 0.02 * nc0
+    assert np.all(np.abs(st.wall_stress() / 1e6 - 1) < 1e-3)
