@@ -24,8 +24,9 @@ log = logging.getLogger(__name__)
 #: Solver methods accepted by :func:`solve_symmetric`.
 METHODS = ("auto", "splu", "spsolve", "splu-colamd", "cg")
 
-#: Relative residual the conjugate-gradient method iterates to.
-CG_RTOL = 1e-11
+#: Relative residual the conjugate-gradient method iterates to (slopes then agree with the
+#: direct solve to about 1e-9, measured on a 4369-sphere packing).
+CG_RTOL = 1e-9
 
 #: ``"auto"`` uses SuperLU below this many unknowns in 3D (always in 2D), CG above.
 AUTO_DIRECT_3D = 4000
