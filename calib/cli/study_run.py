@@ -53,6 +53,13 @@ def _points(name: str, args, c: dict) -> list:
     return pts
 
 
+def _by_specimen(errors: list[dict]) -> dict:
+    out: dict = {}
+    for e in errors:
+        out.setdefault((e["dim"], e["specimen"]), []).append(e)
+    return dict(sorted(out.items()))
+
+
 def run_stiffness_study(name: str, args) -> int:
     """Run study ``name`` ("porosity", "ratio" or "psd") from parsed ``args``."""
     from ..errors import UsageError
@@ -117,6 +124,12 @@ def run_stiffness_study(name: str, args) -> int:
                 lines.append(f"  {e['dim']}D seed {e['seed']}  {e['specimen']:>2}  {e['cu_printed']:>5.2f}  "
                              + "  ".join(f"{100 * e[k]:>7.1f}" for k in ("C_kin_gen", "C_kin", "C_static_gen",
                                                                           "C_static")))
+            if len(c["seeds"]) > 1:
+                lines.append("mean over seeds (%):")
+                for (d, num), es in _by_specimen(extra["errors"]).items():
+                    lines.append(f"  {d}D       {num:>2}  {es[0]['cu_printed']:>5.2f}  "
+                                 + "  ".join(f"{100 * sum(e[k] for e in es) / len(es):>7.1f}"
+                                             for k in ("C_kin_gen", "C_kin", "C_static_gen", "C_static")))
         lines += ratio_lines(summary)
         lines.append(f"points: {len(rows)} ({run.computed} computed, {run.reused} from the table)")
         lines += [f"FAILED {f['job']}: {f['error']}" for f in failures]

@@ -49,14 +49,16 @@ def plot_vertical(rows: Sequence[dict], x: str, xlabel: str, path: str | os.Path
     dims = _dims(rows)
     fig, axes = plt.subplots(1, len(dims), figsize=(5.4 * len(dims), 4.2), squeeze=False)
     for ax, d in zip(axes[0], dims):
-        sel = sorted((r for r in rows if r["dim"] == d), key=lambda r: r[x])
-        xs = [r[x] for r in sel]
-        for c in ("C_dem",) + SOLUTIONS:
-            ys = np.array([r[c] for r in sel]) / 1e6
-            if not np.any(np.isfinite(ys)):
-                continue
-            col, mk, ls = STYLE[c]
-            ax.plot(xs, ys, color=col, marker=mk, ls=ls, ms=4, label=LABELS[c])
+        seeds = sorted({r["seed"] for r in rows if r["dim"] == d})
+        for k, seed in enumerate(seeds):  # one line per seed
+            sel = sorted((r for r in rows if r["dim"] == d and r["seed"] == seed), key=lambda r: r[x])
+            xs = [r[x] for r in sel]
+            for c in ("C_dem",) + SOLUTIONS:
+                ys = np.array([r[c] for r in sel]) / 1e6
+                if not np.any(np.isfinite(ys)):
+                    continue
+                col, mk, ls = STYLE[c]
+                ax.plot(xs, ys, color=col, marker=mk, ls=ls, ms=4, label=LABELS[c] if k == 0 else None)
         comp = "C2222 (MPa, per unit thickness)" if d == 2 else "C3333 (MPa)"
         ax.set_xlabel(xlabel)
         ax.set_ylabel(comp)
@@ -71,16 +73,25 @@ def plot_vertical(rows: Sequence[dict], x: str, xlabel: str, path: str | os.Path
 
 
 def plot_psd_errors(rows: Sequence[dict], cu: Sequence[float], path: str | os.PathLike) -> None:
-    """Fig. 8: relative error of the analytical solutions against DEM, %, against C_u (one line per dim)."""
+    """Fig. 8: relative error of the analytical solutions against DEM, %, against C_u.
+
+    One line per solution and dim: the mean over seeds, bars from the smallest to the largest.
+    """
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(5.6, 4.2))
     for d in _dims(rows):
-        pairs = sorted(((u, r) for u, r in zip(cu, rows) if r["dim"] == d), key=lambda t: t[0])
-        xs = [u for u, _ in pairs]
+        by_cu: dict = {}
+        for u, r in zip(cu, rows):
+            if r["dim"] == d:
+                by_cu.setdefault(u, []).append(r)
+        xs = sorted(by_cu)
         for c in ("C_kin_gen", "C_kin", "C_static_gen", "C_static"):
-            ys = [100.0 * relative_error(r, c) for _, r in pairs]
+            errs = [100.0 * np.array([relative_error(r, c) for r in by_cu[u]]) for u in xs]
+            mean = np.array([e.mean() for e in errs])
+            lo, hi = mean - np.array([e.min() for e in errs]), np.array([e.max() for e in errs]) - mean
             col, mk, ls = STYLE[c]
-            ax.plot(xs, ys, color=col, marker=mk, ls=ls if d == 2 else "-.", ms=4, label=f"{d}D {LABELS[c]}")
+            ax.errorbar(xs, mean, yerr=[lo, hi], color=col, marker=mk, ls=ls if d == 2 else "-.", ms=4,
+                        capsize=3, label=f"{d}D {LABELS[c]}")
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set_xlabel("uniformity coefficient C_u (Table 2)")
     ax.set_ylabel("(analytical - DEM) / DEM (%)")
