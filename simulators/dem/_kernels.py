@@ -24,8 +24,9 @@ reduced by ``alpha |F_k| sign(v_k)``. Integration is the leapfrog (velocity at h
 ``v <- v + F_damped/m dt``, ``x <- x + v dt``.
 
 Determinism: pair forces are computed in a ``prange`` over pairs into per-pair arrays, then
-gathered per particle over a fixed CSR list (``pidx``: ``k`` for the ``j`` role, ``-1-k`` for
-the ``i`` role), so no two threads write the same memory and the summation order is fixed:
+gathered per particle over fixed lists (pairs sorted by ``i``: ``istart[p]:istart[p+1]``; a CSR
+list ``jstart, jidx`` for the ``j`` role), so no two threads write the same memory and the
+summation order is fixed:
 results are bitwise identical for any thread count. Wall forces are summed serially.
 
 Rotations: ``w`` has shape (N, 1) in 2D (spin about z) and (N, 3) in 3D; every kernel takes
@@ -166,69 +167,79 @@ def _wall_forces(dim, x, r, box, wcand, fw, kw, wforce, wcount):
 
 
 @njit(cache=True, parallel=True)
-def _integrate(dim, dt, x, v, w, r, minv, iinv, fext, fw, fpair, tpi, tpj, offs, pidx, damping,
-               x_ref, lim2, vlim, fnet, flags):
+def _integrate(dim, dt, x, v, w, r, minv, iinv, fext, fw, fpair, tpi, tpj, istart, jstart, jidx, damping,
+                x_ref, lim2, vlim, fnet, flags):
     n = x.shape[0]
-    nrot = w.shape[1]
     for p in prange(n):
         f0 = fw[p, 0] + fext[p, 0]
         f1 = fw[p, 1] + fext[p, 1]
-        f2 = (fw[p, 2] + fext[p, 2]) if dim == 3 else 0.0
         t0 = 0.0
-        t1 = 0.0
-        t2 = 0.0
-        for q in range(offs[p], offs[p + 1]):
-            k = pidx[q]
-            if k >= 0:
-                f0 += fpair[k, 0]
-                f1 += fpair[k, 1]
-                t0 += tpj[k, 0]
-                if dim == 3:
-                    f2 += fpair[k, 2]
-                    t1 += tpj[k, 1]
-                    t2 += tpj[k, 2]
-            else:
-                k = -1 - k
+        if dim == 2:
+            for k in range(istart[p], istart[p + 1]):
                 f0 -= fpair[k, 0]
                 f1 -= fpair[k, 1]
                 t0 += tpi[k, 0]
-                if dim == 3:
-                    f2 -= fpair[k, 2]
-                    t1 += tpi[k, 1]
-                    t2 += tpi[k, 2]
-        fnet[p, 0] = f0
-        fnet[p, 1] = f1
-        if dim == 3:
+            for q in range(jstart[p], jstart[p + 1]):
+                k = jidx[q]
+                f0 += fpair[k, 0]
+                f1 += fpair[k, 1]
+                t0 += tpj[k, 0]
+            fnet[p, 0] = f0
+            fnet[p, 1] = f1
+            v0 = v[p, 0]; v1 = v[p, 1]
+            g0 = f0 - damping * abs(f0) * np.sign(v0)
+            g1 = f1 - damping * abs(f1) * np.sign(v1)
+            mi = minv[p] * dt
+            v0 += g0 * mi; v1 += g1 * mi
+            v[p, 0] = v0; v[p, 1] = v1
+            x[p, 0] += v0 * dt; x[p, 1] += v1 * dt
+            d0 = x[p, 0] - x_ref[p, 0]; d1 = x[p, 1] - x_ref[p, 1]
+            dsp = d0 * d0 + d1 * d1
+            vv = v0 * v0 + v1 * v1
+            w0 = w[p, 0]
+            w[p, 0] = w0 + (t0 - damping * abs(t0) * np.sign(w0)) * iinv[p] * dt
+        else:
+            f2 = fw[p, 2] + fext[p, 2]
+            t1 = 0.0
+            t2 = 0.0
+            for k in range(istart[p], istart[p + 1]):
+                f0 -= fpair[k, 0]
+                f1 -= fpair[k, 1]
+                f2 -= fpair[k, 2]
+                t0 += tpi[k, 0]
+                t1 += tpi[k, 1]
+                t2 += tpi[k, 2]
+            for q in range(jstart[p], jstart[p + 1]):
+                k = jidx[q]
+                f0 += fpair[k, 0]
+                f1 += fpair[k, 1]
+                f2 += fpair[k, 2]
+                t0 += tpj[k, 0]
+                t1 += tpj[k, 1]
+                t2 += tpj[k, 2]
+            fnet[p, 0] = f0
+            fnet[p, 1] = f1
             fnet[p, 2] = f2
-        # local damping, component-wise, then leapfrog
-        mi = minv[p] * dt
-        dsp = 0.0
-        vv = 0.0
-        for c in range(dim):
-            fc = f0 if c == 0 else (f1 if c == 1 else f2)
-            vc = v[p, c]
-            if vc > 0.0:
-                fc -= damping * abs(fc)
-            elif vc < 0.0:
-                fc += damping * abs(fc)
-            vc += fc * mi
-            v[p, c] = vc
-            x[p, c] += vc * dt
-            dd = x[p, c] - x_ref[p, c]
-            dsp += dd * dd
-            vv += vc * vc
-        ii = iinv[p] * dt
-        for c in range(nrot):
-            tc = t0 if c == 0 else (t1 if c == 1 else t2)
-            wc = w[p, c]
-            if wc > 0.0:
-                tc -= damping * abs(tc)
-            elif wc < 0.0:
-                tc += damping * abs(tc)
-            w[p, c] = wc + tc * ii
+            mi = minv[p] * dt
+            dsp = 0.0
+            vv = 0.0
+            for c in range(3):
+                fc = f0 if c == 0 else (f1 if c == 1 else f2)
+                vc = v[p, c]
+                vc += (fc - damping * abs(fc) * np.sign(vc)) * mi
+                v[p, c] = vc
+                x[p, c] += vc * dt
+                dd = x[p, c] - x_ref[p, c]
+                dsp += dd * dd
+                vv += vc * vc
+            ii = iinv[p] * dt
+            for c in range(3):
+                tc = t0 if c == 0 else (t1 if c == 1 else t2)
+                wc = w[p, c]
+                w[p, c] = wc + (tc - damping * abs(tc) * np.sign(wc)) * ii
         if dsp > lim2:
             flags[0] = 1
-        if not (vv <= vlim[p]):  # also catches NaN
+        if not (vv <= vlim[p]):
             flags[1] = 1
 
 
@@ -269,7 +280,7 @@ def _move_walls(dim, dt, box, wall_mode, wall_target, wall_vel, wforce, wcount, 
 
 @njit(cache=True)
 def _run(nsteps, dim, dt, x, v, w, r, minv, iinv, fext, pi, pj, shear, fpair, tpi, tpj, fnp,
-         offs, pidx, wcand, fw, box, box_ref, x_ref, wall_mode, wall_target, wall_vel, kn, ks, mu,
+         istart, jstart, jidx, wcand, fw, box, box_ref, x_ref, wall_mode, wall_target, wall_vel, kn, ks, mu,
          kw, damping, gain, vmax, half_skin, vlim, fnet, wforce, wcount, area, box_at_force, flags):
     """Advance up to ``nsteps`` steps; stop early when a rebuild is due or on blow-up.
 
@@ -296,7 +307,7 @@ def _run(nsteps, dim, dt, x, v, w, r, minv, iinv, fext, pi, pj, shear, fpair, tp
         for a in range(dim):
             box_at_force[a, 0] = box[a, 0]
             box_at_force[a, 1] = box[a, 1]
-        _integrate(dim, dt, x, v, w, r, minv, iinv, fext, fw, fpair, tpi, tpj, offs, pidx, damping,
+        _integrate(dim, dt, x, v, w, r, minv, iinv, fext, fw, fpair, tpi, tpj, istart, jstart, jidx, damping,
                    x_ref, lim * lim, vlim, fnet, flags)
         _move_walls(dim, dt, box, wall_mode, wall_target, wall_vel, wforce, wcount, kw, gain, vmax, area)
         done += 1

@@ -116,21 +116,23 @@ def _merge_history(old_i, old_j, old_s, new_i, new_j, new_s):
 
 @njit(cache=True)
 def _csr(n, pi, pj):
-    """Per-particle list of pair indices: ``k`` where the particle is ``j``, ``-1-k`` where ``i``."""
-    offs = np.zeros(n + 1, np.int64)
+    """Per-particle pair lists: ``istart`` (pairs are sorted by ``i``, so the pairs where ``p`` is
+    ``i`` are ``istart[p]:istart[p+1]``) and a CSR list ``jstart, jidx`` of the pairs where ``p``
+    is ``j``, in increasing pair order."""
+    istart = np.zeros(n + 1, np.int64)
+    jstart = np.zeros(n + 1, np.int64)
     for k in range(pi.shape[0]):
-        offs[pi[k] + 1] += 1
-        offs[pj[k] + 1] += 1
+        istart[pi[k] + 1] += 1
+        jstart[pj[k] + 1] += 1
     for p in range(n):
-        offs[p + 1] += offs[p]
-    fill = offs[:-1].copy()
-    pidx = np.empty(offs[n], np.int64)
+        istart[p + 1] += istart[p]
+        jstart[p + 1] += jstart[p]
+    fill = jstart[:-1].copy()
+    jidx = np.empty(pi.shape[0], np.int64)
     for k in range(pi.shape[0]):
-        pidx[fill[pi[k]]] = -1 - k
-        fill[pi[k]] += 1
-        pidx[fill[pj[k]]] = k
+        jidx[fill[pj[k]]] = k
         fill[pj[k]] += 1
-    return offs, pidx
+    return istart, jstart, jidx
 
 
 def build_pairs(x: np.ndarray, r: np.ndarray, skin: float, method: str) -> tuple[np.ndarray, np.ndarray]:
@@ -179,8 +181,8 @@ def wall_candidates(x: np.ndarray, r: np.ndarray, box: np.ndarray, skin: float) 
     return np.flatnonzero(near).astype(np.int64)
 
 
-def csr(n: int, pi: np.ndarray, pj: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """CSR gather list (see :func:`_csr`)."""
+def csr(n: int, pi: np.ndarray, pj: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Gather lists ``(istart, jstart, jidx)`` (see :func:`_csr`)."""
     return _csr(n, pi, pj)
 
 

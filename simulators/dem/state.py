@@ -152,7 +152,7 @@ class DEMState:
         self.tpi = np.zeros((m, nrot))
         self.tpj = np.zeros((m, nrot))
         self.fnp = np.zeros(m)
-        self.offs, self.pidx = csr(self.n, ni, nj)
+        self.istart, self.jstart, self.jidx = csr(self.n, ni, nj)
         self.wcand = wall_candidates(self.x, self.r, self.box, self.skin)
         self.fw[:] = 0.0
         self.x_ref = self.x.copy()
@@ -177,7 +177,7 @@ class DEMState:
         while left > 0:
             done = K._run(left, self.dim, self.dt, self.x, self.v, self.w, self.r, self.minv, self.iinv,
                           self.fext, self.pi, self.pj, self.shear, self.fpair, self.tpi, self.tpj,
-                          self.fnp, self.offs, self.pidx, self.wcand, self.fw, self.box, self.box_ref,
+                          self.fnp, self.istart, self.jstart, self.jidx, self.wcand, self.fw, self.box, self.box_ref,
                           self.x_ref, self.wall_mode, self.wall_target, self.wall_vel, self.kn, self.ks,
                           self.mu, self.kw, self.damping, float(self.opts["servo_gain"]), self.vmax,
                           0.5 * self.skin, self.vlim, self.fnet, self.wforce, self.wcount, self.area,

@@ -32,7 +32,8 @@ def test_history_merge_and_csr():
     ni, nj = np.array([0, 1, 2, 3]), np.array([4, 2, 3, 4])
     s = merge_history(oi, oj, os_, ni, nj)
     assert np.array_equal(s, [[3, 4], [0, 0], [5, 6], [7, 8]])
-    offs, pidx = csr(5, ni, nj)
-    # particle 4 is j of pairs 0 and 3; particle 0 is i of pair 0
-    assert sorted(pidx[offs[4]:offs[5]].tolist()) == [0, 3]
-    assert pidx[offs[0]:offs[1]].tolist() == [-1]
+    istart, jstart, jidx = csr(5, ni, nj)
+    # particle 4 is j of pairs 0 and 3; particle 0 is i of pair 0 only, particle 4 of none
+    assert jidx[jstart[4]:jstart[5]].tolist() == [0, 3]
+    assert (istart[0], istart[1]) == (0, 1) and istart[4] == istart[5] == 4
+    assert jstart[1] - jstart[0] == 0
