@@ -8,7 +8,7 @@ spheres) are also compacted by the numba engine and timed (compaction not includ
 
 One line of figures per case::
 
-    python benchmarks/bench_linear.py                 # 2k, 8k, 32k in 2D and 3D, solver splu
+    python benchmarks/bench_linear.py                 # 2k, 8k, 32k in 2D and 3D, solver auto
     python benchmarks/bench_linear.py --solvers splu spsolve splu-colamd --sizes 2000 8000
     python benchmarks/bench_linear.py --dem --sizes   # paper-sized numba packings only
     python benchmarks/bench_linear.py --sizes --packing a.npz b.npz   # saved packings
@@ -79,7 +79,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="*", default=[2000, 8000, 32000])
     ap.add_argument("--dims", type=int, nargs="+", default=[2, 3])
-    ap.add_argument("--solvers", nargs="+", default=["splu"])
+    ap.add_argument("--solvers", nargs="+", default=["auto"])
     ap.add_argument("--dem", action="store_true", help="also time numba-compacted paper-sized packings")
     ap.add_argument("--packing", nargs="*", default=[], help="also time these saved .npz packings")
     ap.add_argument("--max-direct-3d", type=int, default=10000,
