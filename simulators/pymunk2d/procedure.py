@@ -70,10 +70,12 @@ def servo_to_stress(world: World, stress: float, stress_tol: float, unbalanced_t
                 return k
     s = wall_stresses(world.box, rep.wall_force) if rep is not None else np.zeros(4)
     unb = rep.unbalanced if rep is not None and rep.unbalanced is not None else float("nan")
+    hint = ("the unbalanced ratio stays high, a sign of an unstable timestep: lower dt_factor"
+            if unb > 0.05 else "raise max_steps or loosen the tolerances")
     raise ConvergenceError(
         f"{stage}: walls did not reach {stress:g} Pa within max_steps = {max_steps} steps (wall stresses "
         f"{', '.join(f'{v:.4g}' for v in s)} Pa, unbalanced ratio {unb:.3g}; "
-        f"tolerances {stress_tol:g} and {unbalanced_tol:g}); raise max_steps or loosen the tolerances")
+        f"tolerances {stress_tol:g} and {unbalanced_tol:g}); {hint}")
 
 
 @dataclass(frozen=True)

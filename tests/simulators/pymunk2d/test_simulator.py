@@ -96,3 +96,14 @@ def test_errors_before_work(packed):
 def test_step_budget_raises_convergence_error():
     with pytest.raises(ConvergenceError, match="max_steps = 200"):
         PymunkDEM().make_packing(SPEC.replace(max_steps=200))
+
+
+def test_blow_up_is_a_named_error(packed):
+    from simulators.errors import BlowUpError
+    from simulators.pymunk2d.procedure import servo_to_stress
+    from simulators.pymunk2d.simulator import timestep
+
+    mat = packed.material.replace(damping=0.0)
+    world = World(packed, mat, 5.0 * timestep(packed.radii, mat, 1.0), skin=0.02)  # far past stability
+    with pytest.raises(BlowUpError, match="timestep"):
+        servo_to_stress(world, 1e6, 1e-3, 1e-4, 5000, 0.5, 1e-4, "equilibrate")
