@@ -11,7 +11,13 @@ Cases
 * ``memory``: peak RSS of this process and the engine's bytes per particle, with the estimate for
   a 1e6-sphere packing.
 
-Usage: ``nice -n 10 python benchmarks/bench_dem.py [--quick]`` (``--quick``: N = 2k, 8k only).
+* ``--case1-table``: instead, E and nu of paper case 1 at Kn = 1e8, Ks/Kn = 0.1, 0.5, 1.0 (one
+  packing compacted at Ks = 5e7, retested), in every 2D convention with nu_direct, beside the
+  simplified kinematic (Eqs. 22-23, derived), static and generalised kinematic (this packing's
+  contact list) predictions of :mod:`homog`.
+
+Usage: ``nice -n 10 python benchmarks/bench_dem.py [--quick | --case1-table]`` (``--quick``:
+N = 2k, 8k only).
 """
 
 from __future__ import annotations
@@ -36,7 +42,7 @@ def dense_packing(dim: int, n: int):
     r = 0.1 if dim == 2 else 0.25
     spec = PackingSpec(dim=dim, n=n, radius=RadiusSpec("uniform", 0.8 * r, 1.2 * r), seed=1,
                        material=Material(kn=1e8, ks=5e7, friction=0.1), stress_tolerance=0.05,
-                       unbalanced_tolerance=1e-2, options={"threads": 2})
+                       unbalanced_tolerance=1e-2, options={"threads": 1})
     return NumbaDEM().make_packing(spec)
 
 
@@ -67,10 +73,43 @@ def bench_neigh(p, method: str) -> float:
     return (time.perf_counter() - t) / 5 * 1e3
 
 
+def case1_table() -> None:
+    from homog import generalised, kinematic, static
+
+    t = time.perf_counter()
+    spec = PackingSpec(dim=2, n=1833, radius=RadiusSpec("mono", 0.1), seed=1,
+                       material=Material(kn=1e8, ks=5e7, friction=0.1))
+    sim = NumbaDEM()
+    p = sim.make_packing(spec)
+    print(f"case1 packing: porosity {p.porosity:.4f}, {p.meta['steps']} steps, {time.perf_counter() - t:.1f} s")
+    for ratio in (0.1, 0.5, 1.0):
+        t = time.perf_counter()
+        kn, ks = 1e8, ratio * 1e8
+        res = measure_elastic(sim, p, TestParams(kn=kn, ks=ks, unload=True), "paper")
+        st = res.stats
+        c = res.constant.contacts
+        print(f"Ks/Kn {ratio}: porosity {st.porosity:.4f}, Nc {st.n_contacts}, z {st.coordination:.3f}, "
+              f"Nc/S {st.contact_density:.2f} 1/m2, slopes {res.slope_constant:.5g} / {res.slope_fixed:.5g} Pa, "
+              f"n {res.n:.5f}, unload ratios {res.constant.slope_unload / res.constant.slope:.4f} / "
+              f"{res.fixed.slope_unload / res.fixed.slope:.4f}, {time.perf_counter() - t:.1f} s")
+        for conv, row in res.all_conventions.items():
+            Ek, nuk = kinematic.elastic(kn, ks, 0.1, st.contact_density, 2, conv)
+            Es, nus = static.elastic(kn, ks, 0.1, st.contact_density, 2, conv)
+            g = generalised.analyse(c.branch, kn, ks, st.volume, conv)
+            Eg, nug = g.elastic_kinematic
+            print(f"  {conv:<12} DEM E {row['E']:.4g} nu {row['nu']:.4f} nu_direct {row['nu_direct']:.4f} | "
+                  f"kinematic E {float(Ek):.4g} nu {float(nuk):.4f} | generalised kin. E {Eg:.4g} nu {nug:.4f} | "
+                  f"static E {float(Es):.4g} nu {float(nus):.4f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--case1-table", action="store_true")
     args = ap.parse_args()
+    if args.case1_table:
+        case1_table()
+        return
     ns = (2000, 8000) if args.quick else (2000, 8000, 32000)
     print(f"numba {numba.__version__}, {numba.config.NUMBA_NUM_THREADS} threads available, "
           f"layer {numba.config.THREADING_LAYER}")

@@ -25,7 +25,7 @@ option                 default    meaning
                                   jump by little: ~1e-3 of the slope at 1e-4/1e-5 on 200 discs)
 ``eq_min_steps``       1000       test re-equilibration: minimum steps
 ``eq_max_steps``       400000     test re-equilibration step budget
-``ramp_time``          50         retest with other stiffnesses: Kn, Ks, Kw are ramped
+``ramp_time``          50         retest with other stiffnesses: Kn and Kw are ramped
                                   geometrically over ramp_time * (L / 2 r_mean) contact times
                                   per e-fold of change, walls servo-held (quasi-static)
 ``load_time``          40         default loading duration in units of (box side / 2 r_mean)

@@ -73,22 +73,24 @@ def equilibrate(state: DEMState, stress: float, stress_tol: float, unbalanced_to
 
 def ramp_stiffness(state: DEMState, target, stress: float, ramp_time: float, stage: str,
                    progress: ProgressFn | None = None) -> int:
-    """Change Kn, Ks, Kw quasi-statically to ``target``'s, walls servo-held at ``stress``.
+    """Change Kn, Kw quasi-statically to ``target``'s (Ks at once), walls servo-held at ``stress``.
 
     A sudden switch multiplies every normal force by ``Kn_new / Kn_old`` at once and the packing
     dilates (or collapses) dynamically before the servo catches up, losing contacts. Ramping the
     stiffnesses geometrically instead, over ``ramp_time * (L / 2 r_mean)`` contact times per
-    e-fold of the largest stiffness ratio, keeps the contact network: the forces stay close to
+    e-fold of the larger of the Kn and Kw ratios, keeps the contact network: the forces stay close to
     equilibrium with the walls and only the overlaps scale (by about ``Kn_old / Kn_new``).
     Returns the steps taken (0 if the stiffnesses do not change).
     """
     progress = progress or _noop
-    k0 = np.array([state.kn, state.ks, state.kw])
-    k1 = np.array([target.kn, target.ks, target.kw])
-    pos = (k0 > 0) & (k1 > 0)
-    efolds = float(np.max(np.abs(np.log(k1[pos] / k0[pos])))) if np.any(pos) else 0.0
-    if efolds < 1e-12 and np.all(k0 == k1):
+    # Ks only acts on increments (the shear springs keep their force), so it is set at once;
+    # Kn and Kw set the forces of the current overlaps and are ramped.
+    k0 = np.array([state.kn, state.kw])
+    k1 = np.array([target.kn, target.kw])
+    if np.all(k0 == k1):
+        state.set_material(target)
         return 0
+    efolds = float(np.max(np.abs(np.log(k1 / k0))))
     a = state.dim - 1
     L = float(state.box[a, 1] - state.box[a, 0])
     t_c = math.sqrt(float(np.median(state.mass)) / max(state.kn, target.kn))
@@ -103,9 +105,8 @@ def ramp_stiffness(state: DEMState, target, stress: float, ramp_time: float, sta
     state.wall_mode[:] = K.WALL_SERVO
     state.wall_target[:] = stress
     for c in range(1, nchunks + 1):
-        f = c / nchunks
-        kn, ks, kw = (k0 * (k1 / np.where(k0 > 0, k0, 1.0)) ** f) if np.all(pos) else k0 + (k1 - k0) * f
-        state.kn, state.ks, state.kw = float(kn), float(ks), float(kw)
+        kn, kw = k0 * (k1 / k0) ** (c / nchunks)
+        state.kn, state.kw = float(kn), float(kw)
         state.run(chunk)
         progress(stage, c, nchunks)
     state.set_material(target)  # exact target values and its own time step
