@@ -65,7 +65,7 @@ def dem_packing(dim: int, n: int) -> Packing:
 def run(p: Packing, solver: str, label: str) -> None:
     sim = LinearResponse()
     params = TestParams(kn=KN, ks=KS, options={"solver": solver})
-    sim.run_test(p, "fixed_lateral", params)  # warm-up (imports, caches)
+    sim.run_test(p.replace(), "fixed_lateral", params)  # warm-up on a copy (the memo must miss)
     t0 = time.perf_counter()
     r = measure_elastic(sim, p, params, "intrinsic" if p.dim == 2 else "3d")
     dt = time.perf_counter() - t0
