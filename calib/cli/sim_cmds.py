@@ -30,6 +30,9 @@ def register(sub) -> None:
     p.add_argument("--n", type=int, default=1833, help="number of particles (default 1833)")
     p.add_argument("--radius", type=float, default=0.1, help="radius of monodisperse particles, m (default 0.1)")
     p.add_argument("--rmax", type=float, help="radii uniform in [--radius, --rmax] instead of monodisperse, m")
+    p.add_argument("--psd", metavar="R1:P1,R2:P2,...",
+                   help="radii from a cumulative size distribution by number (radius m : fraction passing, "
+                        "from 0 to 1), e.g. 0.04:0,0.09:0.5,0.16:1")
     p.add_argument("--friction", type=float, default=0.1,
                    help="initial friction coefficient of the compaction, sets the porosity (default 0.1)")
     p.add_argument("--stress", type=float, default=1e6, help="isotropic confining stress, Pa (default 1e6)")
@@ -90,12 +93,30 @@ def _parse_options(items: list[str]) -> dict:
     return out
 
 
+def _psd(text: str):
+    from simulators.spec import RadiusSpec
+
+    from ..errors import UsageError
+
+    try:
+        pts = [tuple(float(v) for v in item.split(":")) for item in text.split(",")]
+        sizes, passing = zip(*pts)
+    except ValueError:
+        raise UsageError(f"--psd = {text!r} must be radius:fraction pairs separated by commas") from None
+    return RadiusSpec("table", sizes=tuple(sizes), passing=tuple(passing))
+
+
 def cmd_pack(args) -> int:
     from simulators.packing import Material, write_text_packing
     from simulators.registry import get_simulator
     from simulators.spec import PackingSpec, RadiusSpec
 
-    radius = RadiusSpec("uniform", args.radius, args.rmax) if args.rmax else RadiusSpec("mono", args.radius)
+    if args.psd:
+        radius = _psd(args.psd)
+    elif args.rmax:
+        radius = RadiusSpec("uniform", args.radius, args.rmax)
+    else:
+        radius = RadiusSpec("mono", args.radius)
     mat = Material(kn=args.kn, ks=args.ks, friction=args.friction, density=args.density, damping=args.damping)
     spec = PackingSpec(dim=args.dim, n=args.n, radius=radius, material=mat, stress=args.stress,
                        initial_porosity=args.porosity, seed=args.seed, max_steps=args.max_steps,

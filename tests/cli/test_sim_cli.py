@@ -78,3 +78,12 @@ def test_bad_input_one_line_exit_2(capsys, tmp_path):
     assert "dt_safety" in capsys.readouterr().err
     assert main(["test", "--packing", str(tmp_path / "missing.npz"), "--kn", "1e8", "--ks", "1e7"]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_pack_with_size_distribution(tmp_path, capsys):
+    out = tmp_path / "psd.npz"
+    assert main(["pack", "--n", "80", "--psd", "0.06:0,0.1:0.5,0.14:1", "-o", str(out), "--quiet"]) == 0
+    r = load_packing(out).radii
+    assert 0.06 <= r.min() and r.max() <= 0.14 and np.median(r) == pytest.approx(0.1, abs=0.01)
+    assert main(["pack", "--n", "80", "--psd", "0.06:0,0.1", "-o", str(out), "--quiet"]) == 2
+    assert "--psd" in capsys.readouterr().err
