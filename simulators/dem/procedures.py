@@ -72,21 +72,21 @@ def equilibrate(state: DEMState, stress: float, stress_tol: float, unbalanced_to
 
 
 def ramp_stiffness(state: DEMState, target, stress: float, ramp_time: float, stage: str,
-                   progress: ProgressFn | None = None) -> int:
-    """Change Kn, Kw quasi-statically to ``target``'s (Ks at once), walls servo-held at ``stress``.
+                   progress: ProgressFn | None = None, stress_from: float | None = None) -> int:
+    """Change Kn, Kw (and the wall stress) quasi-statically to ``target``'s, walls servo-held.
 
     A sudden switch multiplies every normal force by ``Kn_new / Kn_old`` at once and the packing
-    dilates (or collapses) dynamically before the servo catches up, losing contacts. Ramping the
-    stiffnesses geometrically instead, over ``ramp_time * (L / 2 r_mean)`` contact times per
-    e-fold of the larger of the Kn and Kw ratios, keeps the contact network: the forces stay close to
-    equilibrium with the walls and only the overlaps scale (by about ``Kn_old / Kn_new``).
-    Returns the steps taken (0 if the stiffnesses do not change).
+    dilates (or collapses) dynamically before the servo catches up. Ramping the stiffnesses
+    geometrically instead, over ``ramp_time * (L / 2 r_mean)`` contact times per e-fold of the
+    largest ratio, keeps the forces close to equilibrium with the walls. The servo target
+    stress is ramped likewise from ``stress_from`` (default: ``stress``) to ``stress``. Ks only
+    acts on increments (the shear springs keep their force), so it is set at once.
+    Returns the steps taken (0 if nothing changes).
     """
     progress = progress or _noop
-    # Ks only acts on increments (the shear springs keep their force), so it is set at once;
-    # Kn and Kw set the forces of the current overlaps and are ramped.
-    k0 = np.array([state.kn, state.kw])
-    k1 = np.array([target.kn, target.kw])
+    s0 = stress if stress_from is None or stress_from <= 0 or stress <= 0 else float(stress_from)
+    k0 = np.array([state.kn, state.kw, s0])
+    k1 = np.array([target.kn, target.kw, stress])
     if np.all(k0 == k1):
         state.set_material(target)
         return 0
@@ -103,13 +103,14 @@ def ramp_stiffness(state: DEMState, target, stress: float, ramp_time: float, sta
     chunk = 20
     nchunks = max(nsteps // chunk, 1)
     state.wall_mode[:] = K.WALL_SERVO
-    state.wall_target[:] = stress
     for c in range(1, nchunks + 1):
-        kn, kw = k0 * (k1 / k0) ** (c / nchunks)
+        kn, kw, st = k0 * (k1 / k0) ** (c / nchunks)
         state.kn, state.kw = float(kn), float(kw)
+        state.wall_target[:] = st
         state.run(chunk)
         progress(stage, c, nchunks)
     state.set_material(target)  # exact target values and its own time step
+    state.wall_target[:] = stress
     return nchunks * chunk
 
 

@@ -85,7 +85,8 @@ class NumbaDEM(Simulator):
         start_mat = material.replace(kn=old.kn, ks=old.ks, wall_kn=old.kw)
         state = DEMState.from_packing(packing, start_mat, opts)
         ramp_steps = procedures.ramp_stiffness(state, material, stress, opts["ramp_time"],
-                                               f"{test} stiffness ramp", progress)
+                                               f"{test} stiffness ramp", progress,
+                                               stress_from=packing.stress)
         eq_steps = procedures.equilibrate(
             state, stress, opts["eq_stress_tol"], opts["eq_unbalanced_tol"], opts["eq_max_steps"],
             opts["check_every"], f"{test} equilibrium", progress, min_steps=opts["eq_min_steps"])
