@@ -140,13 +140,25 @@ def n_dofs(net: ContactNetwork) -> int:
     return net.n * (net.dim + nrot_of(net.dim)) + (0 if net.periodic else 2 * net.dim)
 
 
+def local_matrices(r: Rows) -> np.ndarray:
+    """Per-contact matrices ``B^T diag(weight) B``, shape (E, nl, nl)."""
+    return np.matmul(r.coef.transpose(0, 2, 1) * r.weight[:, None, :], r.coef)
+
+
+def scatter_rows(index: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+    """``out[k] = sum of values[e] over index[e] == k`` (a fast ``np.add.at``), shape (n, ...)."""
+    flat = values.reshape(len(index), -1)
+    S = sp.csr_matrix((np.ones(len(index)), (index, np.arange(len(index)))), shape=(n, len(index)))
+    return np.asarray(S @ flat).reshape((n,) + values.shape[1:])
+
+
 def assemble(rows: list[Rows], size: int) -> sp.csr_matrix:
     """``K = sum B^T diag(weight) B`` over every row set, as CSR of shape (size, size)."""
     data, ii, jj = [], [], []
     for r in rows:
         if len(r.dofs) == 0:
             continue
-        kl = np.einsum("era,er,erb->eab", r.coef, r.weight, r.coef)
+        kl = local_matrices(r)
         nl = r.dofs.shape[1]
         ii.append(np.repeat(r.dofs, nl, axis=1).reshape(-1))
         jj.append(np.tile(r.dofs, (1, nl)).reshape(-1))

@@ -80,7 +80,7 @@ def solve_symmetric(K: sp.spmatrix, b: np.ndarray, method: str = "auto",
         return np.zeros_like(b), {"method": method, "seconds": 0.0, "residual": 0.0, "regularised": False}
     t0 = time.perf_counter()
     try:
-        x = _factor_solve(sp.csc_matrix(K), b, method, guess)
+        x = _factor_solve(K, b, method, guess)
         regularised = False
     except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
         if fallback is None:
@@ -88,7 +88,7 @@ def solve_symmetric(K: sp.spmatrix, b: np.ndarray, method: str = "auto",
                            "has a mechanism the rattler filter did not catch (is it jammed?)") from None
         log.info("singular stiffness matrix (%s); retrying with the rotational regularisation", exc)
         try:
-            x = _factor_solve(sp.csc_matrix(K + sp.diags(fallback)), b, method, guess)
+            x = _factor_solve(K + sp.diags(fallback), b, method, guess)
         except RuntimeError as exc2:
             raise RunError(f"the stiffness matrix ({n} unknowns) is singular even with the "
                            f"rotational regularisation ({exc2}); is the packing jammed?") from None
@@ -103,16 +103,17 @@ def solve_symmetric(K: sp.spmatrix, b: np.ndarray, method: str = "auto",
     return x, {"method": method, "seconds": dt, "residual": res, "regularised": regularised}
 
 
-def _factor_solve(A: sp.csc_matrix, b: np.ndarray, method: str, guess: np.ndarray | None = None) -> np.ndarray:
+def _factor_solve(A: sp.spmatrix, b: np.ndarray, method: str, guess: np.ndarray | None = None) -> np.ndarray:
     """One factorisation and solve; raises RuntimeError if ``A`` is found singular."""
+    if method == "cg":
+        return _cg(A, b, guess)
+    A = sp.csc_matrix(A)
     if method == "splu":
         lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                        options={"SymmetricMode": True})
         return lu.solve(b)
     if method == "splu-colamd":
         return spla.splu(A, permc_spec="COLAMD").solve(b)
-    if method == "cg":
-        return _cg(A, b, guess)
     with warnings.catch_warnings():
         warnings.simplefilter("error", spla.MatrixRankWarning)
         try:
@@ -124,7 +125,7 @@ def _factor_solve(A: sp.csc_matrix, b: np.ndarray, method: str, guess: np.ndarra
     return x.reshape(b.shape)
 
 
-def _cg(A: sp.csc_matrix, b: np.ndarray, guess: np.ndarray | None = None) -> np.ndarray:
+def _cg(A: sp.spmatrix, b: np.ndarray, guess: np.ndarray | None = None) -> np.ndarray:
     """Jacobi-preconditioned conjugate gradients, column by column."""
     A = sp.csr_matrix(A)
     d = A.diagonal()

@@ -28,7 +28,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from .assembly import contact_rows, nrot_of
+from .assembly import contact_rows, local_matrices, nrot_of, scatter_rows
 from .network import ContactNetwork
 
 #: Relative eigenvalue below which a rotation floats or a particle is not held.
@@ -84,9 +84,7 @@ def rotation_basis(net: ContactNetwork, contacts: np.ndarray, ks: float) -> tupl
         return basis, floating
     n = net.normals[contacts]
     P = np.eye(3)[None] - n[:, :, None] * n[:, None, :]
-    block = np.zeros((N, 3, 3))
-    np.add.at(block, i, P)
-    np.add.at(block, j, P)
+    block = scatter_rows(np.concatenate([i, j]), np.concatenate([P, P]), N)
     lam, vec = np.linalg.eigh(block)
     floating = (lam < TOL * np.maximum(lam[:, -1:], 1.0)) | (ks <= 0)
     basis = vec * (~floating)[:, None, :]
@@ -98,12 +96,11 @@ def _local_blocks(net: ContactNetwork, contacts, walls, kn, ks, kw, basis, float
     dim, N = net.dim, net.n
     nr = nrot_of(dim)
     ndp = dim + nr
-    K = np.zeros((N, ndp, ndp))
     sub = net.subset(contacts, walls)
     rows = contact_rows(sub, kn, ks, basis, geometric)
-    kl = np.einsum("era,er,erb->eab", rows.coef, rows.weight, rows.coef)
-    np.add.at(K, sub.i, kl[:, :ndp, :ndp])
-    np.add.at(K, sub.j, kl[:, ndp:, ndp:])
+    kl = local_matrices(rows)
+    K = scatter_rows(np.concatenate([sub.i, sub.j]),
+                     np.concatenate([kl[:, :ndp, :ndp], kl[:, ndp:, ndp:]]), N)
     a = sub.wall_w // 2
     np.add.at(K, (sub.wall_p, a, a), kw)
     s = np.concatenate([np.ones((N, dim)), 1.0 / net.radii[:, None] * np.ones((N, nr))], axis=1)

@@ -186,8 +186,9 @@ def wall_response(net: ContactNetwork, test: str, kn: float, ks: float, kw: floa
                 K = K + sp.csr_matrix((vals, (rows, cols)), shape=K.shape)
     fi = np.flatnonzero(free)
     pi = np.flatnonzero(~free)
-    Kff = K[fi][:, fi]
-    rhs = f[fi] - K[fi][:, pi] @ xp[pi]
+    Kf = K[fi]
+    Kff = Kf[:, fi]
+    rhs = f[fi] - Kf[:, pi] @ xp[pi]
     # rotational zero modes (gear modes of bipartite clusters) carry no load: regularise if met
     reg = np.zeros(size)
     reg[N * dim: N * ndp] = REGULARISATION * max(ks, kn) * np.repeat(net.radii, nr) ** 2
