@@ -90,6 +90,8 @@ def ramp_stiffness(state: DEMState, target, stress: float, ramp_time: float, sta
     if np.all(k0 == k1):
         state.set_material(target)
         return 0
+    if stress <= 0:  # nothing to ramp in the stress; keep the ratio finite
+        k0[2] = k1[2] = 1.0
     efolds = float(np.max(np.abs(np.log(k1 / k0))))
     a = state.dim - 1
     L = float(state.box[a, 1] - state.box[a, 0])
@@ -106,7 +108,7 @@ def ramp_stiffness(state: DEMState, target, stress: float, ramp_time: float, sta
     for c in range(1, nchunks + 1):
         kn, kw, st = k0 * (k1 / k0) ** (c / nchunks)
         state.kn, state.kw = float(kn), float(kw)
-        state.wall_target[:] = st
+        state.wall_target[:] = st if stress > 0 else 0.0
         state.run(chunk)
         progress(stage, c, nchunks)
     state.set_material(target)  # exact target values and its own time step

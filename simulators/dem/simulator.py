@@ -108,8 +108,10 @@ class NumbaDEM(Simulator):
             test=test, dim=packing.dim, axial_strain=cv.axial_strain, axial_stress=cv.axial_stress,
             lateral_strain=cv.lateral_strain, lateral_stress=cv.lateral_stress, n_loading=nl,
             slope=slope, lateral_ratio=float(lat), slope_unload=su, returned=ret, stats=stats,
-            contacts=contacts, steps=int(ramp_steps + eq_steps + cv.steps), wall_time=time.perf_counter() - t0,
+            contacts=contacts, steps=int(ramp_steps + eq_steps + cv.steps),
+            wall_time=time.perf_counter() - t0,
             engine=self.name,
-            extra={"dt": state.dt, "equilibrium_steps": int(eq_steps), "ramp_steps": int(ramp_steps), "loading_steps": int(cv.steps),
+            extra={"dt": state.dt, "equilibrium_steps": int(eq_steps), "ramp_steps": int(ramp_steps),
+                   "loading_steps": int(cv.steps),
                    "strain_rate": rate, "stress": stress, "rebuilds": int(state.rebuilds),
                    "unbalanced_end": ub, "kinetic_energy_end": ke})

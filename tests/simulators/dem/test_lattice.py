@@ -46,3 +46,13 @@ def test_square_lattice_chain_stiffness(dim, counts, test):
     # the walls reached the target strain (and came back on unloading)
     assert res.axial_strain[res.n_loading - 1] == pytest.approx(params.strain, rel=0.05)
     assert abs(res.axial_strain[-1]) < 1e-3 * params.strain
+
+
+def test_lattice_retest_at_other_stiffness():
+    """Packing stored at Kn, tested at 2 Kn (stiffness ramp at zero stress): slope 2 Kn exactly."""
+    p = lattice(2, (5, 7))
+    params = TestParams(kn=2 * KN, ks=5e7, wall_kn=4 * KN, stress=0.0, strain=1e-4,
+                        options={"load_time": 160.0})
+    res = NumbaDEM().run_test(p, "fixed_lateral", params)
+    assert res.extra["ramp_steps"] > 0
+    assert res.slope == pytest.approx(2 * KN, rel=1e-3)
