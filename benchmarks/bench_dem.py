@@ -76,6 +76,8 @@ def bench_neigh(p, method: str) -> float:
 def case1_table() -> None:
     from homog import generalised, kinematic, static
 
+    if args.no_case1:
+        return
     t = time.perf_counter()
     spec = PackingSpec(dim=2, n=1833, radius=RadiusSpec("mono", 0.1), seed=1,
                        material=Material(kn=1e8, ks=5e7, friction=0.1))
@@ -106,11 +108,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--case1-table", action="store_true")
+    ap.add_argument("--sizes", help="comma-separated N to run instead (smoke runs)")
+    ap.add_argument("--no-case1", action="store_true", help="skip the case-1 evaluation")
     args = ap.parse_args()
     if args.case1_table:
         case1_table()
         return
     ns = (2000, 8000) if args.quick else (2000, 8000, 32000)
+    if args.sizes:
+        ns = tuple(int(v) for v in args.sizes.split(","))
     print(f"numba {numba.__version__}, {numba.config.NUMBA_NUM_THREADS} threads available, "
           f"layer {numba.config.THREADING_LAYER}")
     largest = None
@@ -136,6 +142,8 @@ def main() -> None:
     print(f"memory peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB; engine state "
           f"{bpp:.0f} B/particle at dim {dim} N {n} -> 1e6 spheres ~ {bpp * 1e6 / 2**30:.2f} GiB of state "
           "(plus the neighbour build's temporaries, about the same again)")
+    if args.no_case1:
+        return
     t = time.perf_counter()
     spec = PackingSpec(dim=2, n=1833, radius=RadiusSpec("mono", 0.1), seed=1,
                        material=Material(kn=1e8, ks=5e7, friction=0.1))

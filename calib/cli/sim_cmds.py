@@ -53,7 +53,8 @@ def register(sub) -> None:
     p = subparser(sub, "test", "both small-strain tests on a packing -> E, nu, slopes; CSV + PNG of the curves",
                   "stiffcal test --packing p.npz --kn 1e8 --ks 5e7 --out-dir run1")
     p.add_argument("--packing", required=True, help="packing: .npz from 'stiffcal pack', or 'x y [z] r' text with --box")
-    p.add_argument("--box", help="wall positions xmin,xmax,ymin,ymax[,zmin,zmax] of a text packing, m")
+    p.add_argument("--box", help="wall positions xmin,xmax,ymin,ymax[,zmin,zmax] of a text packing, m "
+                        "(write --box=-4,4,-4,4 when the first value is negative)")
     p.add_argument("--kn", type=float, required=True, help="normal contact stiffness of the test, N/m")
     p.add_argument("--ks", type=float, required=True, help="tangential contact stiffness of the test, N/m")
     p.add_argument("--friction", type=float, default=1.0, help="test friction coefficient (default 1.0)")
