@@ -102,6 +102,14 @@ def case1_table() -> None:
             print(f"  {conv:<12} DEM E {row['E']:.4g} nu {row['nu']:.4f} nu_direct {row['nu_direct']:.4f} | "
                   f"kinematic E {float(Ek):.4g} nu {float(nuk):.4f} | generalised kin. E {Eg:.4g} nu {nug:.4f} | "
                   f"static E {float(Es):.4g} nu {float(nus):.4f}")
+        if ratio == 0.5:
+            rate = res.constant.extra["strain_rate"]
+            half = measure_elastic(sim, p, TestParams(kn=kn, ks=ks, strain_rate=0.5 * rate), "paper")
+            rows = [(c, res.all_conventions[c], half.all_conventions[c]) for c in res.all_conventions]
+            print(f"  half rate ({0.5 * rate:.3g} /s, default {rate:.3g} /s, "
+                  f"{res.constant.extra['loading_steps']} loading steps): " + "; ".join(
+                      f"{c} dE {h['E'] / f['E'] - 1:+.2%} dnu {h['nu'] / f['nu'] - 1:+.2%} "
+                      f"dnu_direct {h['nu_direct'] / f['nu_direct'] - 1:+.2%}" for c, f, h in rows))
 
 
 def main() -> None:
