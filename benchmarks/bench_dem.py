@@ -73,17 +73,16 @@ def bench_neigh(p, method: str) -> float:
     return (time.perf_counter() - t) / 5 * 1e3
 
 
-def case1_table() -> None:
+def case1_table(n: int = 1833) -> None:
     from homog import generalised, kinematic, static
 
-    if args.no_case1:
-        return
     t = time.perf_counter()
-    spec = PackingSpec(dim=2, n=1833, radius=RadiusSpec("mono", 0.1), seed=1,
+    spec = PackingSpec(dim=2, n=n, radius=RadiusSpec("mono", 0.1), seed=1,
                        material=Material(kn=1e8, ks=5e7, friction=0.1))
     sim = NumbaDEM()
     p = sim.make_packing(spec)
-    print(f"case1 packing: porosity {p.porosity:.4f}, {p.meta['steps']} steps, {time.perf_counter() - t:.1f} s")
+    print(f"case1 packing ({n} discs): porosity {p.porosity:.4f}, {p.meta['steps']} steps, "
+          f"{time.perf_counter() - t:.1f} s")
     for ratio in (0.1, 0.5, 1.0):
         t = time.perf_counter()
         kn, ks = 1e8, ratio * 1e8
@@ -120,7 +119,7 @@ def main() -> None:
     ap.add_argument("--no-case1", action="store_true", help="skip the case-1 evaluation")
     args = ap.parse_args()
     if args.case1_table:
-        case1_table()
+        case1_table(int(args.sizes) if args.sizes else 1833)
         return
     ns = (2000, 8000) if args.quick else (2000, 8000, 32000)
     if args.sizes:
