@@ -41,6 +41,9 @@ SAMPLES = 5
 
 _OPTIONS = ("solver", "geometric", "follower", "current_area")
 
+#: Mean overlap change (in radii) between compaction and test stiffness above which a retest warns.
+RETEST_SHIFT_WARN = 0.02
+
 # The two tests of a packing share its network and stiffness matrix. A one-entry memo keyed on
 # the (immutable) packing object and the stiffnesses keeps the second test from rebuilding them;
 # it is a cache of a pure function, so results do not depend on it.
@@ -131,6 +134,15 @@ class LinearResponse(Simulator):
         sliding = int(np.count_nonzero(ft_end > params.friction * np.maximum(fn_end, 0.0)))
         opened = int(np.count_nonzero(fn_end <= 0))
 
+        # retest at other stiffnesses keeps the geometry: first order in the overlap change
+        rbar = 0.5 * (packing.radii[net.i] + packing.radii[net.j]) if net.m else np.ones(1)
+        shift = float(np.mean(np.abs(net.fn / params.kn - net.fn / (scale * packing.material.kn)) / rbar)) if net.m else 0.0
+        if shift > RETEST_SHIFT_WARN:
+            log.warning("linear %s: at Kn = %g the packing's overlaps would change by %.3g radii on "
+                        "average from those it was compacted with (Kn = %g); the retest keeps the "
+                        "compacted geometry, which is only right to first order in that change. "
+                        "Compact the packing at a stiffness closer to %g", test, params.kn, shift,
+                        packing.material.kn, params.kn)
         if sliding + opened > 0.01 * max(net.m, 1):
             log.warning("linear %s: at strain %g, %d of %d contacts would slide and %d open; the "
                         "linear response ignores both, so it is not what a dynamic test at this "
@@ -158,6 +170,7 @@ class LinearResponse(Simulator):
             "sliding_at_strain": sliding,
             "opening_at_strain": opened,
             "lateral_rates": [float(v) for v in r.lateral_rates],
+            "retest_overlap_shift": shift,
         }
         log.info("linear %s: slope %.6g Pa, lateral ratio %.5f, %d removed, %d unknowns, %.3f s",
                  test, r.slope, r.lateral_ratio, r.n_removed, r.n_unknowns, wall)

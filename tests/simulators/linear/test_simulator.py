@@ -179,3 +179,14 @@ def test_shared_assembly_gives_the_same_answer(packing):
     assert reused.slope == fresh.slope and reused.extra["unknowns"] == fresh.extra["unknowns"]
     other = sim.run_test(packing, "fixed_lateral", params.replace(kn=2 * KN))
     assert other.slope != reused.slope
+
+
+def test_retest_far_from_the_compaction_stiffness_warns(packing, caplog):
+    sim = LinearResponse()
+    near = sim.run_test(packing, "fixed_lateral", TestParams(kn=1.5 * KN, ks=KS))
+    # overlaps are about 0.008 r at KN: at 1.5 KN they would shrink by about 0.003 r
+    assert 0 < near.extra["retest_overlap_shift"] < 0.02
+    with caplog.at_level("WARNING", logger="simulators.linear.simulator"):
+        far = sim.run_test(packing, "fixed_lateral", TestParams(kn=0.1 * KN, ks=0.05 * KN))
+    assert far.extra["retest_overlap_shift"] > 0.02
+    assert "first order" in caplog.text
