@@ -4,16 +4,23 @@ Each test is one sparse solve (:func:`simulators.linear.walltest.wall_response`)
 is linear, so the "curve" of a :class:`~simulators.results.TestResult` is the exact tangent
 response sampled at ``SAMPLES`` strains from 0 to ``params.strain`` (and back if
 ``params.unload``): :func:`~simulators.results.fit_slope` returns the exact slope, the unloading
-slope equals it and ``steps == 0``. The packing is not moved; its contact forces (computed with
-the stiffnesses it was compacted with) are the prestress, scaled to ``params.stress`` if given
-(see :mod:`simulators.linear.network`).
+slope equals it and ``steps == 0``.
+
+The prestress is the packing's contact forces. If the test's ``Kn``, wall stiffness or stress
+differ from the packing's, the packing is first brought to static equilibrium at the test
+stiffnesses under the test stress (:func:`simulators.linear.equilibrate.reequilibrate`, Newton on
+the tangent stiffness), as the dynamic engines re-equilibrate before a test. If that does not
+converge (a packing that rearranges, e.g. after a large stiffening), the engine warns and falls
+back to the packing's own forces, scaled to the stress (first order; see
+:mod:`simulators.linear.network`).
 
 Options (``params.options``)
 ----------------------------
 ``solver``: ``"auto"`` (default), ``"splu"``, ``"spsolve"``, ``"splu-colamd"`` or ``"cg"``
 (see :func:`simulators.linear.solve.solve_symmetric`);
 ``geometric``, ``follower``, ``current_area``: bools (default True) switching the prestress terms
-of :class:`~simulators.linear.walltest.PrestressTerms`, to measure their size.
+of :class:`~simulators.linear.walltest.PrestressTerms`, to measure their size;
+``reequilibrate``: ``"auto"`` (default: when ``Kn``, ``Kw`` or the stress change), true or false.
 """
 
 from __future__ import annotations
@@ -25,11 +32,12 @@ import weakref
 import numpy as np
 
 from ..contacts import ContactList, packing_stats
-from ..errors import SetupError
+from ..errors import ConvergenceError, SetupError
 from ..interface import Simulator
 from ..packing import Packing
 from ..results import TestResult
 from ..spec import TESTS, ProgressFn, TestParams
+from .equilibrate import reequilibrate
 from .network import network_from_packing
 from .solve import METHODS
 from .walltest import PrestressTerms, assemble_network, wall_response
@@ -39,32 +47,51 @@ log = logging.getLogger(__name__)
 #: Strain samples of the reported loading curve.
 SAMPLES = 5
 
-_OPTIONS = ("solver", "geometric", "follower", "current_area")
+_OPTIONS = ("solver", "geometric", "follower", "current_area", "reequilibrate")
 
 #: Mean overlap change (in radii) between compaction and test stiffness above which a retest warns.
 RETEST_SHIFT_WARN = 0.02
 
-# The two tests of a packing share its network and stiffness matrix. A one-entry memo keyed on
-# the (immutable) packing object and the stiffnesses keeps the second test from rebuilding them;
-# it is a cache of a pure function, so results do not depend on it.
+# The two tests of a packing share its re-equilibrated state, network and stiffness matrix. A
+# one-entry memo keyed on the (immutable) packing object and the parameters keeps the second
+# test from redoing them; it caches a pure function, so results do not depend on it.
 _MEMO: dict = {}
 
 
-def _network_and_matrix(packing: Packing, scale: float, kn: float, ks: float, kw: float, geometric: bool):
-    key = (id(packing), scale, kn, ks, kw, geometric)
+def _prepare(packing: Packing, params: TestParams, kw: float, geometric: bool, mode):
+    """(packing used, network, assembled matrix, force scale, re-equilibration info)."""
+    key = (id(packing), params.kn, params.ks, kw, params.stress, params.friction, geometric, mode)
     ref = _MEMO.get("ref")
     if _MEMO.get("key") == key and ref is not None and ref() is packing:
-        return _MEMO["net"], _MEMO["assembled"]
-    net = network_from_packing(packing)
+        return _MEMO["value"]
+    confining = packing.stress if params.stress is None else params.stress
+    changed = (abs(params.kn / packing.material.kn - 1.0) > 1e-12
+               or abs(kw / packing.material.kw - 1.0) > 1e-12 or confining != packing.stress)
+    work, info = packing, {"reequilibrated": False}
+    if mode is True or (mode == "auto" and changed):
+        try:
+            work, it = reequilibrate(packing, params.kn, params.ks, kw, confining, friction=params.friction)
+            info = {"reequilibrated": True, **it}
+        except ConvergenceError as exc:
+            log.warning("linear: %s; falling back to the packing's own forces (first order)", exc)
+            info = {"reequilibrated": False, "reequilibration_failed": str(exc)}
+    scale = 1.0
+    if confining != work.stress:
+        if work.stress <= 0:
+            raise SetupError(f"stress = {params.stress!r} was requested but the packing has "
+                             "stress 0, so its forces cannot be scaled; compact it first")
+        scale = confining / work.stress
+    net = network_from_packing(work)
     if scale != 1.0:
         net = net.scaled(scale)
-    asm = assemble_network(net, kn, ks, kw, geometric)
+    asm = assemble_network(net, params.kn, params.ks, kw, geometric)
+    value = (work, net, asm, scale, info)
     _MEMO.clear()
-    _MEMO.update(ref=weakref.ref(packing), key=key, net=net, assembled=asm)
-    return net, asm
+    _MEMO.update(ref=weakref.ref(packing), key=key, value=value)
+    return value
 
 
-def _options(params: TestParams) -> tuple[str, PrestressTerms]:
+def _options(params: TestParams) -> tuple[str, PrestressTerms, object]:
     opts = dict(params.options)
     unknown = sorted(set(opts) - set(_OPTIONS))
     if unknown:
@@ -79,7 +106,10 @@ def _options(params: TestParams) -> tuple[str, PrestressTerms]:
         if not isinstance(v, (bool, np.bool_)):
             raise SetupError(f"option {k} = {v!r} must be true or false")
         flags[k] = bool(v)
-    return solver, PrestressTerms(**flags)
+    mode = opts.get("reequilibrate", "auto")
+    if mode not in ("auto", True, False):
+        raise SetupError(f"option reequilibrate = {mode!r} must be 'auto', true or false")
+    return solver, PrestressTerms(**flags), mode
 
 
 class LinearResponse(Simulator):
@@ -106,19 +136,13 @@ class LinearResponse(Simulator):
         """
         self.check_dim(packing.dim)
         self.check_test(test)
-        solver, terms = _options(params)
+        solver, terms, mode = _options(params)
         t0 = time.perf_counter()
         if progress:
             progress(f"linear {test}", 0, 1)
-        scale = 1.0
         confining = packing.stress if params.stress is None else params.stress
-        if params.stress is not None and params.stress != packing.stress:
-            if packing.stress <= 0:
-                raise SetupError(f"stress = {params.stress!r} was requested but the packing has "
-                                 "stress 0, so its forces cannot be scaled; compact it first")
-            scale = params.stress / packing.stress
         kw = params.kn if params.wall_kn is None else params.wall_kn
-        net, asm = _network_and_matrix(packing, scale, params.kn, params.ks, kw, terms.geometric)
+        packing, net, asm, scale, reeq = _prepare(packing, params, kw, terms.geometric, mode)
         r = wall_response(net, test, params.kn, params.ks, kw, confining, terms, solver, assembled=asm)
 
         eps = np.linspace(0.0, params.strain, SAMPLES)
@@ -171,6 +195,7 @@ class LinearResponse(Simulator):
             "opening_at_strain": opened,
             "lateral_rates": [float(v) for v in r.lateral_rates],
             "retest_overlap_shift": shift,
+            **reeq,
         }
         log.info("linear %s: slope %.6g Pa, lateral ratio %.5f, %d removed, %d unknowns, %.3f s",
                  test, r.slope, r.lateral_ratio, r.n_removed, r.n_unknowns, wall)

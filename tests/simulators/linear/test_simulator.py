@@ -94,7 +94,7 @@ def test_retest_keeps_the_packing_forces(packing):
     relative size of the prestress terms to first order.
     """
     sim = LinearResponse()
-    base = TestParams(kn=KN, ks=KS, stress=1e6)
+    base = TestParams(kn=KN, ks=KS, stress=1e6, options={"reequilibrate": False})
     lam = 2.0
     for test in ("constant_stress", "fixed_lateral"):
         a = sim.run_test(packing, test, base)
@@ -106,7 +106,7 @@ def test_retest_keeps_the_packing_forces(packing):
         # same forces, doubled stiffness: the reference stress does not follow kn * overlap
         c = sim.run_test(packing, test, base.replace(kn=lam * KN, ks=lam * KS))
         assert c.axial_stress[0] == pytest.approx(a.axial_stress[0], rel=1e-12)
-        off = {"geometric": False, "follower": False, "current_area": False}
+        off = {"geometric": False, "follower": False, "current_area": False, "reequilibrate": False}
         a0 = sim.run_test(packing, test, base.replace(options=off))
         c0 = sim.run_test(packing, test, base.replace(kn=lam * KN, ks=lam * KS, options=off))
         assert c0.slope == pytest.approx(lam * a0.slope, rel=1e-10)  # no prestress: linear in K
@@ -143,10 +143,13 @@ def test_bad_input(packing):
         sim.run_test(packing, "triaxial", TestParams())
     with pytest.raises(SetupError, match="unknown option"):
         sim.run_test(packing, "fixed_lateral", TestParams(options={"bogus": 1}))
+    with pytest.raises(SetupError, match="reequilibrate"):
+        sim.run_test(packing, "fixed_lateral", TestParams(options={"reequilibrate": "yes"}))
     with pytest.raises(SetupError, match="solver"):
         sim.run_test(packing, "fixed_lateral", TestParams(options={"solver": "cholmod"}))
     with pytest.raises(SetupError, match="stress 0"):
-        sim.run_test(packing.replace(stress=0.0), "fixed_lateral", TestParams(stress=1e6))
+        sim.run_test(packing.replace(stress=0.0), "fixed_lateral",
+                     TestParams(stress=1e6, options={"reequilibrate": False}))
     with pytest.raises(SetupError, match="cannot make packings"):
         sim.make_packing(None)
 
@@ -183,10 +186,24 @@ def test_shared_assembly_gives_the_same_answer(packing):
 
 def test_retest_far_from_the_compaction_stiffness_warns(packing, caplog):
     sim = LinearResponse()
-    near = sim.run_test(packing, "fixed_lateral", TestParams(kn=1.5 * KN, ks=KS))
+    keep = {"reequilibrate": False}
+    near = sim.run_test(packing, "fixed_lateral", TestParams(kn=1.5 * KN, ks=KS, options=keep))
     # overlaps are about 0.008 r at KN: at 1.5 KN they would shrink by about 0.003 r
     assert 0 < near.extra["retest_overlap_shift"] < 0.02
     with caplog.at_level("WARNING", logger="simulators.linear.simulator"):
-        far = sim.run_test(packing, "fixed_lateral", TestParams(kn=0.1 * KN, ks=0.05 * KN))
+        far = sim.run_test(packing, "fixed_lateral", TestParams(kn=0.1 * KN, ks=0.05 * KN, options=keep))
     assert far.extra["retest_overlap_shift"] > 0.02
     assert "first order" in caplog.text
+
+
+def test_retest_reequilibrates_at_the_new_stiffness(packing):
+    """Halving Kn at the same stress: the packing is re-equilibrated (overlaps double)."""
+    sim = LinearResponse()
+    res = sim.run_test(packing, "fixed_lateral", TestParams(kn=0.5 * KN, ks=KS, stress=1e6))
+    assert res.extra["reequilibrated"] is True
+    assert res.extra["unbalanced"] < 1e-4 and res.extra["stress_error"] < 1e-3
+    assert res.extra["retest_overlap_shift"] == 0.0  # the geometry now fits the stiffness
+    # forces are Kn_new * overlap of the new geometry and hold the walls at the stress
+    assert res.axial_stress[0] == pytest.approx(1e6, rel=1e-3)
+    same = sim.run_test(packing, "fixed_lateral", TestParams(kn=KN, ks=0.5 * KS))
+    assert same.extra["reequilibrated"] is False  # only Ks changed: equilibrium holds

@@ -38,14 +38,28 @@ def test_dynamic_and_linear_agree_on_E_and_nu(packing):
     assert lin.constant.extra["sliding_at_strain"] == 0
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "numba engine retest: switching Kn 1e8 -> 2.5e8 multiplies every normal force by 2.5 at once; "
-    "the re-equilibration then dilates the packing (porosity 0.170 -> 0.186, coordination "
-    "3.73 -> 2.97 measured), so its slopes are those of another, looser packing"))
-def test_retest_with_other_stiffness_agrees(packing):
-    """Calibration retest: the packing compacted at Kn = 1e8 tested at Kn = 2.5e8, Ks = 5e7."""
-    params = TestParams(kn=2.5e8, ks=5e7, stress=1e6, strain=1e-4)
+@pytest.mark.parametrize("kn,ks", [(5e7, 2.5e7), (1.3e7, 4.45e6)])
+def test_retest_with_other_stiffness_agrees(packing, kn, ks):
+    """Calibration retest: the packing compacted at Kn = 1e8 tested at softer contacts.
+
+    Both engines re-equilibrate first (overlaps grow, contacts close: at Kn = 1.3e7 the porosity
+    falls from 0.170 to 0.046); keeping the compacted geometry instead would be 7% (Kn / 2) and
+    27% (Kn / 7.7) off in E.
+    """
+    params = TestParams(kn=kn, ks=ks, stress=1e6, strain=1e-4)
     lin = measure_elastic(LinearResponse(), packing, params, "intrinsic")
     dyn = measure_elastic(NumbaDEM(), packing, params.replace(options={"load_time": 160.0}), "intrinsic")
     assert lin.E == pytest.approx(dyn.E, rel=0.02)
     assert lin.nu_direct == pytest.approx(dyn.nu_direct, rel=0.02)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "stiffening Kn 1e8 -> 2.5e8 at fixed stress shrinks the overlaps 2.5x; weak contacts open and "
+    "the packing rearranges (numba: porosity 0.170 -> 0.186, coordination 3.73 -> 2.97). The "
+    "static Newton re-equilibration finds no nearby equilibrium and the linear engine falls back "
+    "to the compacted geometry, so it tests a different packing"))
+def test_retest_after_large_stiffening_agrees(packing):
+    params = TestParams(kn=2.5e8, ks=5e7, stress=1e6, strain=1e-4)
+    lin = measure_elastic(LinearResponse(), packing, params, "intrinsic")
+    dyn = measure_elastic(NumbaDEM(), packing, params.replace(options={"load_time": 160.0}), "intrinsic")
+    assert lin.E == pytest.approx(dyn.E, rel=0.02)
