@@ -11,13 +11,13 @@ the same arms).
 Prestress and the test stiffnesses
 ----------------------------------
 The forces are those of the packing, computed with the stiffnesses it was compacted with
-(``packing.material``): they are what is in equilibrium with the walls' stress. A test with other
-stiffnesses (calibration "retest") re-equilibrates the dynamic packing to the *same* stresses,
-with overlaps scaled by ``Kn0 / Kn`` but, to first order in ``overlap / r``, the same forces and
-geometry. So the network keeps the packing's forces and geometry and the stiffness matrix is
-built with the test's stiffnesses; the error is of order ``(sigma / E) * (overlap / r)``.
-A test at another confining stress scales every force by ``stress / packing.stress``
-(exact for the wall stresses; a first-order estimate of the re-equilibrated contact forces).
+(``packing.material``): they are what is in equilibrium with the walls' stress. For a test with
+other stiffnesses or stress, the simulator first re-equilibrates the packing statically
+(:mod:`.equilibrate`), so the network it builds has consistent forces. Without re-equilibration
+(option ``reequilibrate=False``, or when it fails), the network keeps the packing's forces and
+geometry, scaled by ``stress / packing.stress``. That is right only to first order in the
+overlap change ``fn (1/Kn - 1/Kn0)``, and contacts that would close or open are missed. Measured
+on a 200-disc packing: 7% off in E for ``Kn0 / 2``, 27% off for ``Kn0 / 7.7``.
 """
 
 from __future__ import annotations
