@@ -11,6 +11,7 @@ non-affine relaxation the kinematic solution (Eq. 13) misses (Section 3.4 of Qu 
 * :mod:`.assembly`: per-contact strain rows and the sparse stiffness matrix.
 * :mod:`.stability`: rattlers and floating rotations (what is removed before the solve).
 * :mod:`.solve`: the sparse symmetric solve.
+* :mod:`.equilibrate`: static re-equilibration at new stiffnesses (before a retest).
 * :mod:`.walltest`: the two wall tests (constant lateral stress, fixed lateral walls).
 * :mod:`.tensor`: the full effective stiffness tensor (periodic cell or kinematic boundary).
 * :mod:`.simulator`: :class:`LinearResponse`, the ``linear`` simulator plugin.
