@@ -66,22 +66,3 @@ def write_curves_csv(result, path: str | os.PathLike) -> None:
             for row in zip(t.axial_strain, t.axial_stress, t.lateral_strain, t.lateral_stress):
                 w.writerow([t.test, *(repr(float(v)) for v in row)])
 
-
-def plot_packing_fit(points, fits: dict, path: str | os.PathLike) -> None:
-    """Packing parameter 1/((1-phi) Nc_bar) against initial friction with the quadratic fits (Fig. 10)."""
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(5.2, 4))
-    for d in sorted({p.dim for p in points}):
-        pts = sorted((p for p in points if p.dim == d), key=lambda p: p.friction)
-        ax.plot([p.friction for p in pts], [p.parameter for p in pts], "o", label=f"{d}D packings")
-        if d in fits:
-            c0, c1, c2 = fits[d]["coef"]
-            f = np.linspace(min(p.friction for p in pts), max(p.friction for p in pts), 100)
-            ax.plot(f, c0 + c1 * f + c2 * f**2, "-", label=f"{d}D: {c0:.3f} + {c1:.3f} f + {c2:.3f} f$^2$")
-    ax.set_xlabel("initial friction coefficient")
-    ax.set_ylabel("1 / ((1 - phi) Nc_bar)")
-    ax.legend(fontsize=8)
-    ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
