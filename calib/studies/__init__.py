@@ -10,6 +10,7 @@
   solutions and the simplified kinematic (Eq. 21) and static closed forms (Figs. 6-8).
 * :mod:`.psd` -- the particle-size distributions of Table 2 and their uniformity coefficients.
 * :mod:`.study` -- a stiffness study: packings, then points, then a summary.
+* :mod:`.report` -- the plain-text tables the commands print.
 * :mod:`.plots` -- the figures (matplotlib Agg, PNG); nothing else imports matplotlib.
 
 The commands are in :mod:`calib.cli.study_cmds`; the user documentation is ``docs/studies.md``.
