@@ -88,7 +88,7 @@ def _residual(net: ContactNetwork, stress: float) -> np.ndarray:
 
 def reequilibrate(packing: Packing, kn: float, ks: float, kw: float, stress: float,
                   friction: float = 1.0, tol: float = 1e-4, stress_tol: float = 1e-3,
-                  max_iter: int = 60) -> tuple[Packing, dict]:
+                  max_iter: int = 60, strict: bool = True) -> tuple[Packing, dict]:
     """Static equilibrium of ``packing`` at ``(kn, ks, kw)`` under the isotropic ``stress``.
 
     Returns
@@ -96,12 +96,14 @@ def reequilibrate(packing: Packing, kn: float, ks: float, kw: float, stress: flo
     packing : Packing
         New positions, box, contact history and material (``kn, ks, wall_kn=kw``).
     info : dict
-        ``{"iterations", "unbalanced", "stress_error"}``.
+        ``{"iterations", "unbalanced", "stress_error", "converged"}``.
 
     Raises
     ------
     ConvergenceError
-        If the unbalanced force ratio does not reach ``tol`` within ``max_iter`` steps.
+        If ``strict`` and the unbalanced force ratio does not reach ``tol`` (or the wall stress
+        ``stress_tol``) within ``max_iter`` steps; with ``strict=False`` the last state is
+        returned with ``converged = False``.
     """
     x = packing.positions.copy()
     r = packing.radii
@@ -144,6 +146,8 @@ def reequilibrate(packing: Packing, kn: float, ks: float, kw: float, stress: flo
         if unbalanced < tol and serr < stress_tol:
             break
         if it == max_iter:
+            if not strict:
+                break
             raise ConvergenceError(f"static re-equilibration at Kn = {kn:g} did not converge in "
                                    f"{max_iter} Newton steps (unbalanced force ratio {unbalanced:.2e}, "
                                    f"wall stress error {serr:.2e}); raise max_iter or recompact")
@@ -189,7 +193,8 @@ def reequilibrate(packing: Packing, kn: float, ks: float, kw: float, stress: flo
                 break
             lam *= 0.5
         x, box, shear_map, net = xt, bt, smap, nt
-    info = {"iterations": it, "unbalanced": unbalanced, "stress_error": serr}
+    converged = bool(unbalanced < tol and serr < stress_tol)
+    info = {"iterations": it, "unbalanced": unbalanced, "stress_error": serr, "converged": converged}
     log.info("re-equilibrated at Kn = %g in %d Newton steps (unbalanced %.1e, stress error %.1e)",
              kn, it, unbalanced, serr)
     pairs = np.stack([net.i, net.j], axis=1) if net.m else np.zeros((0, 2), np.int64)

@@ -32,7 +32,7 @@ import weakref
 import numpy as np
 
 from ..contacts import ContactList, packing_stats
-from ..errors import ConvergenceError, SetupError
+from ..errors import SetupError
 from ..interface import Simulator
 from ..packing import Packing
 from ..results import TestResult
@@ -48,6 +48,10 @@ log = logging.getLogger(__name__)
 SAMPLES = 5
 
 _OPTIONS = ("solver", "geometric", "follower", "current_area", "reequilibrate")
+
+#: Unbalanced-force ratio up to which an unconverged re-equilibration is still used (it stops
+#: creeping through sliding contacts well below this; a rearranging packing stays far above).
+NEAR_EQUILIBRIUM = 1e-2
 
 #: Mean overlap change (in radii) between compaction and test stiffness above which a retest warns.
 RETEST_SHIFT_WARN = 0.02
@@ -69,12 +73,22 @@ def _prepare(packing: Packing, params: TestParams, kw: float, geometric: bool, m
                or abs(kw / packing.material.kw - 1.0) > 1e-12 or confining != packing.stress)
     work, info = packing, {"reequilibrated": False}
     if mode is True or (mode == "auto" and changed):
-        try:
-            work, it = reequilibrate(packing, params.kn, params.ks, kw, confining, friction=params.friction)
-            info = {"reequilibrated": True, **it}
-        except ConvergenceError as exc:
-            log.warning("linear: %s; falling back to the packing's own forces (first order)", exc)
-            info = {"reequilibrated": False, "reequilibration_failed": str(exc)}
+        state, it = reequilibrate(packing, params.kn, params.ks, kw, confining,
+                                  friction=params.friction, strict=False)
+        if it["converged"]:
+            work, info = state, {"reequilibrated": True, **it}
+        elif it["unbalanced"] < NEAR_EQUILIBRIUM:
+            log.warning("linear: re-equilibration at Kn = %g stopped at unbalanced-force ratio "
+                        "%.2g after %d Newton steps (sliding contacts creep); using that state",
+                        params.kn, it["unbalanced"], it["iterations"])
+            work, info = state, {"reequilibrated": True, **it}
+        else:
+            log.warning("linear: re-equilibration at Kn = %g found no nearby equilibrium "
+                        "(unbalanced-force ratio %.2g after %d Newton steps: the packing "
+                        "rearranges); falling back to the packing's own forces (first order). "
+                        "Recompact at this stiffness instead", params.kn, it["unbalanced"],
+                        it["iterations"])
+            info = {"reequilibrated": False, "reequilibration_failed": True, **it}
     scale = 1.0
     if confining != work.stress:
         if work.stress <= 0:
