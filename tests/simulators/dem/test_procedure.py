@@ -91,16 +91,26 @@ def test_retest_is_deterministic_and_smooth_in_ks(packing2d):
 
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
-def test_bitwise_identical_for_any_thread_count():
-    spec = small_spec(n=80)
-    params = TestParams(kn=1e8, ks=3e7, strain=1e-4)
+@pytest.mark.parametrize("neighbour", ["cells", "kdtree"])
+def test_bitwise_identical_for_any_thread_count(packing2d, neighbour):
+    """The parallel kernels (pairs, gather, cell list) give the same bits on 1 and 2 threads.
+
+    Kept short: on a busy machine every parallel region on 2 threads can cost milliseconds.
+    """
+    from simulators.dem.options import resolve
+    from simulators.dem.state import DEMState
+
     out = []
     for t in (1, 2):
-        p = SIM.make_packing(spec.replace(options={"threads": t}))
-        r = SIM.run_test(p, "constant_stress", params.replace(options={"threads": t}))
-        out.append((p.positions, r.axial_stress, r.lateral_strain))
-    for x, y in zip(*out):
-        assert np.array_equal(x, y)
+        st = DEMState.from_packing(packing2d, packing2d.material.replace(friction=1.0, kn=1.5e8),
+                                   resolve({"threads": t, "neighbour": neighbour, "skin": 0.01}))
+        st.wall_mode[:] = 2
+        st.wall_target[:] = 1e6
+        st.run(300)
+        assert st.rebuilds > 2  # the lists were rebuilt on the way
+        out.append((st.x.copy(), st.v.copy(), st.w.copy(), st.shear.copy(), st.box.copy()))
+    for a, b in zip(*out):
+        assert np.array_equal(a, b)
 
 
 def test_rate_independent_elastic_response_and_unload_returns():
