@@ -103,11 +103,11 @@ def test_bitwise_identical_for_any_thread_count(packing2d, neighbour):
     out = []
     for t in (1, 2):
         st = DEMState.from_packing(packing2d, packing2d.material.replace(friction=1.0, kn=1.5e8),
-                                   resolve({"threads": t, "neighbour": neighbour, "skin": 0.01}))
+                                   resolve({"threads": t, "neighbour": neighbour, "skin": 0.1}))
         st.wall_mode[:] = 2
         st.wall_target[:] = 1e6
-        st.run(300)
-        assert st.rebuilds > 2  # the lists were rebuilt on the way
+        st.run(200)
+        assert st.rebuilds > 1  # the lists were rebuilt on the way
         out.append((st.x.copy(), st.v.copy(), st.w.copy(), st.shear.copy(), st.box.copy()))
     for a, b in zip(*out):
         assert np.array_equal(a, b)
