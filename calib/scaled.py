@@ -57,9 +57,9 @@ def scaled_solve(evaluate: Callable[[float, float], Evaluation], k0: tuple[float
     hist: list[Evaluation] = []
     two = target.uses_nu
 
-    def run(x: np.ndarray) -> Evaluation:
+    def run(x: np.ndarray, exact: tuple[float, float] | None = None) -> Evaluation:
         kn = math.exp(x[0])
-        ev = evaluate(kn, kn * math.exp(x[1]))
+        ev = evaluate(*(exact or (kn, kn * math.exp(x[1]))))
         hist.append(ev)
         if callback:
             callback(ev)
@@ -71,7 +71,7 @@ def scaled_solve(evaluate: Callable[[float, float], Evaluation], k0: tuple[float
 
     x = np.array([math.log(k0[0]), math.log(k0[1] / k0[0])])
     J = _model_jacobian(model, x[1], target) if two else np.array([[1.0]])
-    cur = run(x)
+    cur = run(x, exact=(float(k0[0]), float(k0[1])))  # the first guess exactly, not exp(log(k0))
     r = resid(cur)
     best_x, best_r, best = x.copy(), r.copy(), cur
     trust = TRUST0
