@@ -25,7 +25,8 @@ def register(sub) -> None:
     g.add_argument("--case", help="a preset: default, paper-1, paper-2, paper-3, paper-4")
     g.add_argument("--config", help="TOML file of settings (same names as the options, with _)")
     g.add_argument("--resume", metavar="DIR", help="continue the run in DIR (its settings are used)")
-    g.add_argument("-o", "--out", metavar="DIR", help="run directory (default runs/<case or 'calibrate'>)")
+    g.add_argument("-o", "--out", metavar="DIR",
+                   help="run directory (default runs/<case or 'calibrate'>, or -2, -3... if that holds a run)")
     g.add_argument("--simulator", help="simulator plugin name (see 'stiffcal plugins'); default numba")
     t = p.add_argument_group("target")
     t.add_argument("--dim", type=int, choices=(2, 3))
@@ -89,6 +90,15 @@ def settings_from_args(args):
     return Settings(**merged), None
 
 
+def _free_dir(base: Path) -> Path:
+    """``base``, or ``base-2``, ``base-3``... : the first that holds no run yet (no -o given)."""
+    k, p = 1, base
+    while (p / "history.csv").exists():
+        k += 1
+        p = base.with_name(f"{base.name}-{k}")
+    return p
+
+
 def run(args) -> int:
     from simulators.registry import get_simulator
 
@@ -104,7 +114,7 @@ def run(args) -> int:
         case = cfg.get("case")
     else:
         settings, case = settings_from_args(args)
-        out = args.out or str(Path("runs") / (case or "calibrate"))
+        out = Path(args.out) if args.out else _free_dir(Path("runs") / (case or "calibrate"))
         rundir = RunDirectory(out)
     sim = get_simulator(settings.simulator)
     from ..calibrate import make_target
