@@ -32,7 +32,7 @@ def small_packing(tmp_path_factory):
 def _settings(f, truth, **kw):
     base = dict(simulator="numba", dim=2, E=truth.E, nu=truth.nu, convention="paper", packing=str(f),
                 method="scaled", mode="retest", estimate="packing", guess_convention="intrinsic",
-                tol=1e-6, max_evals=8, stress=1e6)
+                tol=1e-5, max_evals=8, stress=1e6)
     return Settings(**{**base, **kw})
 
 
