@@ -94,8 +94,10 @@ _PAPER_COMMON = dict(method="paper", mode="recompact", convention="paper", guess
                      estimate="parameter", initial_friction=0.1, stress=1e6, E=1e7, max_evals=12)
 
 PRESETS: dict[str, dict] = {
-    # A small 2D case; like the paper it starts from the intrinsic-convention guess (Ks/Kn = 1/3
-    # at nu = 0.2), which is closer to the DEM answer than the paper-convention one.
+    # A small 2D case at the paper's settings (1 MPa, E = 10 MPa); like the paper it starts from
+    # the intrinsic-convention guess (Ks/Kn = 1/3 at nu = 0.2), which is closer to the DEM answer
+    # than the paper-convention one. (At 100 kPa the same target is out of reach: stiffer contacts
+    # open at fixed stress, and E* stops growing with Kn near jamming.)
     "default": dict(dim=2, n=600, radius=0.1, E=1e7, nu=0.2, method="scaled", mode="retest",
                     estimate="packing", guess_convention="intrinsic"),
     # Case 1: 1833 monodisperse discs r = 0.1 m, E and nu, Table 3.

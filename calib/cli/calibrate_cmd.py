@@ -154,7 +154,7 @@ def run(args) -> int:
         for h in result.history:
             lines.append(f"{h.index:>4} {h.kn:>14.8g} {h.ks:>14.8g} {h.E:>14.8g} {h.nu:>8.4f} "
                          f"{h.E_error:>8.4f} {h.nu_error:>8.4f} {h.error:>10.3e}")
-        lines.append(f"{'converged' if result.success else 'NOT converged'}: {result.message}")
+        lines.append(result.message if result.success else f"NOT converged: {result.message}")
         lines.append(f"Kn = {result.x['kn']:.8g} N/m, Ks = {result.x['ks']:.8g} N/m "
                      f"(Ks/Kn = {result.x['ks'] / result.x['kn']:.4f}); E, nu in the {conv!r} convention; "
                      f"{result.nfev} evaluations ({result.method}, {result.mode})")
