@@ -30,6 +30,10 @@ def plot_convergence(history, path: str | os.PathLike, title: str = "") -> None:
     a2.plot(it, [h.kn / kn0 for h in history], "o-", label="Kn / Kn0")
     a2.plot(it, [h.ks / ks0 for h in history], "s-", label="Ks / Ks0")
     a2.set_xlabel("evaluation")
+    from matplotlib.ticker import MaxNLocator
+
+    for a in (a1, a2):
+        a.xaxis.set_major_locator(MaxNLocator(integer=True))
     a2.legend()
     a2.grid(True, alpha=0.3)
     if title:
