@@ -30,7 +30,10 @@ summation order is fixed:
 results are bitwise identical for any thread count. Wall forces are summed serially.
 
 Rotations: ``w`` has shape (N, 1) in 2D (spin about z) and (N, 3) in 3D; every kernel takes
-``dim`` at run time, so one compiled version serves both dimensions.
+``dim`` at run time, so one compiled version serves both dimensions. The two hot loops (pair
+forces, gather + integration) dispatch to a 2D and a 3D loop without run-time ``dim`` branches,
+and index with unsigned integers so numba emits no negative-index wraparound code; both leave
+the arithmetic, and so every result, bitwise unchanged.
 """
 
 from __future__ import annotations
@@ -48,22 +51,98 @@ WALL_VELOCITY = 1
 WALL_SERVO = 2
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _pair_forces(dim, dt, x, v, w, r, pi, pj, shear, fpair, tpi, tpj, fnp, kn, ks, mu):
-    m = pi.shape[0]
-    for k in prange(m):
-        i = pi[k]
-        j = pj[k]
+    """Contact forces of every Verlet pair (see the module docstring) into the per-pair arrays."""
+    if dim == 2:
+        _pair_forces_2d(dt, x, v, w, r, pi, pj, shear, fpair, tpi, tpj, fnp, kn, ks, mu)
+    else:
+        _pair_forces_3d(dt, x, v, w, r, pi, pj, shear, fpair, tpi, tpj, fnp, kn, ks, mu)
+
+
+@njit(cache=True, parallel=True)
+def _pair_forces_2d(dt, x, v, w, r, pi, pj, shear, fpair, tpi, tpj, fnp, kn, ks, mu):
+    """2D case of :func:`_pair_forces` (a separate loop without run-time ``dim`` branches)."""
+    kdt = ks * dt
+    # unsigned indices: numba then emits no negative-index wraparound code (~10% of the loop)
+    for k in prange(np.uint64(pi.shape[0])):
+        i = np.uint64(pi[k])
+        j = np.uint64(pj[k])
         d0 = x[j, 0] - x[i, 0]
         d1 = x[j, 1] - x[i, 1]
-        d2 = x[j, 2] - x[i, 2] if dim == 3 else 0.0
+        dist2 = d0 * d0 + d1 * d1
+        rs = r[i] + r[j]
+        if dist2 >= rs * rs:
+            shear[k, 0] = 0.0
+            shear[k, 1] = 0.0
+            fpair[k, 0] = 0.0
+            fpair[k, 1] = 0.0
+            tpi[k, 0] = 0.0
+            tpj[k, 0] = 0.0
+            fnp[k] = 0.0
+            continue
+        dist = np.sqrt(dist2)
+        ov = rs - dist
+        n0 = d0 / dist
+        n1 = d1 / dist
+        ai = r[i] - 0.5 * ov
+        aj = r[j] - 0.5 * ov
+        # relative contact velocity v_c = v_j - v_i - (aj wj + ai wi) x n
+        om = aj * w[j, 0] + ai * w[i, 0]
+        vc0 = v[j, 0] - v[i, 0] + om * n1
+        vc1 = v[j, 1] - v[i, 1] - om * n0
+        vn = vc0 * n0 + vc1 * n1
+        vt0 = vc0 - vn * n0
+        vt1 = vc1 - vn * n1
+        # rotate the stored shear force into the current tangent plane, keeping its magnitude
+        s0 = shear[k, 0]
+        s1 = shear[k, 1]
+        old2 = s0 * s0 + s1 * s1
+        if old2 > 0.0:
+            sn = s0 * n0 + s1 * n1
+            s0 -= sn * n0
+            s1 -= sn * n1
+            new2 = s0 * s0 + s1 * s1
+            if new2 > 0.0:
+                f = np.sqrt(old2 / new2)
+                s0 *= f
+                s1 *= f
+        s0 -= kdt * vt0
+        s1 -= kdt * vt1
+        fn = kn * ov
+        lim = mu * fn
+        mag2 = s0 * s0 + s1 * s1
+        if mag2 > lim * lim:
+            f = lim / np.sqrt(mag2)
+            s0 *= f
+            s1 *= f
+        shear[k, 0] = s0
+        shear[k, 1] = s1
+        fpair[k, 0] = fn * n0 + s0
+        fpair[k, 1] = fn * n1 + s1
+        cz = n0 * s1 - n1 * s0
+        tpi[k, 0] = -ai * cz
+        tpj[k, 0] = -aj * cz
+        fnp[k] = fn
+
+
+@njit(cache=True, parallel=True)
+def _pair_forces_3d(dt, x, v, w, r, pi, pj, shear, fpair, tpi, tpj, fnp, kn, ks, mu):
+    """3D case of :func:`_pair_forces`."""
+    kdt = ks * dt
+    # unsigned indices: numba then emits no negative-index wraparound code (~10% of the loop)
+    for k in prange(np.uint64(pi.shape[0])):
+        i = np.uint64(pi[k])
+        j = np.uint64(pj[k])
+        d0 = x[j, 0] - x[i, 0]
+        d1 = x[j, 1] - x[i, 1]
+        d2 = x[j, 2] - x[i, 2]
         dist2 = d0 * d0 + d1 * d1 + d2 * d2
         rs = r[i] + r[j]
         if dist2 >= rs * rs:
-            for c in range(dim):
+            for c in range(3):
                 shear[k, c] = 0.0
                 fpair[k, c] = 0.0
-            for c in range(tpi.shape[1]):
                 tpi[k, c] = 0.0
                 tpj[k, c] = 0.0
             fnp[k] = 0.0
@@ -75,27 +154,19 @@ def _pair_forces(dim, dt, x, v, w, r, pi, pj, shear, fpair, tpi, tpj, fnp, kn, k
         n2 = d2 / dist
         ai = r[i] - 0.5 * ov
         aj = r[j] - 0.5 * ov
-        # relative contact velocity v_c = v_j - v_i - (aj wj + ai wi) x n
-        if dim == 2:
-            om = aj * w[j, 0] + ai * w[i, 0]
-            vc0 = v[j, 0] - v[i, 0] + om * n1
-            vc1 = v[j, 1] - v[i, 1] - om * n0
-            vc2 = 0.0
-        else:
-            o0 = aj * w[j, 0] + ai * w[i, 0]
-            o1 = aj * w[j, 1] + ai * w[i, 1]
-            o2 = aj * w[j, 2] + ai * w[i, 2]
-            vc0 = v[j, 0] - v[i, 0] - (o1 * n2 - o2 * n1)
-            vc1 = v[j, 1] - v[i, 1] - (o2 * n0 - o0 * n2)
-            vc2 = v[j, 2] - v[i, 2] - (o0 * n1 - o1 * n0)
+        o0 = aj * w[j, 0] + ai * w[i, 0]
+        o1 = aj * w[j, 1] + ai * w[i, 1]
+        o2 = aj * w[j, 2] + ai * w[i, 2]
+        vc0 = v[j, 0] - v[i, 0] - (o1 * n2 - o2 * n1)
+        vc1 = v[j, 1] - v[i, 1] - (o2 * n0 - o0 * n2)
+        vc2 = v[j, 2] - v[i, 2] - (o0 * n1 - o1 * n0)
         vn = vc0 * n0 + vc1 * n1 + vc2 * n2
         vt0 = vc0 - vn * n0
         vt1 = vc1 - vn * n1
         vt2 = vc2 - vn * n2
-        # rotate the stored shear force into the current tangent plane, keeping its magnitude
         s0 = shear[k, 0]
         s1 = shear[k, 1]
-        s2 = shear[k, 2] if dim == 3 else 0.0
+        s2 = shear[k, 2]
         old2 = s0 * s0 + s1 * s1 + s2 * s2
         if old2 > 0.0:
             sn = s0 * n0 + s1 * n1 + s2 * n2
@@ -108,7 +179,6 @@ def _pair_forces(dim, dt, x, v, w, r, pi, pj, shear, fpair, tpi, tpj, fnp, kn, k
                 s0 *= f
                 s1 *= f
                 s2 *= f
-        kdt = ks * dt
         s0 -= kdt * vt0
         s1 -= kdt * vt1
         s2 -= kdt * vt2
@@ -122,24 +192,19 @@ def _pair_forces(dim, dt, x, v, w, r, pi, pj, shear, fpair, tpi, tpj, fnp, kn, k
             s2 *= f
         shear[k, 0] = s0
         shear[k, 1] = s1
+        shear[k, 2] = s2
         fpair[k, 0] = fn * n0 + s0
         fpair[k, 1] = fn * n1 + s1
-        if dim == 3:
-            shear[k, 2] = s2
-            fpair[k, 2] = fn * n2 + s2
-            c0 = n1 * s2 - n2 * s1
-            c1 = n2 * s0 - n0 * s2
-            c2 = n0 * s1 - n1 * s0
-            tpi[k, 0] = -ai * c0
-            tpi[k, 1] = -ai * c1
-            tpi[k, 2] = -ai * c2
-            tpj[k, 0] = -aj * c0
-            tpj[k, 1] = -aj * c1
-            tpj[k, 2] = -aj * c2
-        else:
-            cz = n0 * s1 - n1 * s0
-            tpi[k, 0] = -ai * cz
-            tpj[k, 0] = -aj * cz
+        fpair[k, 2] = fn * n2 + s2
+        c0 = n1 * s2 - n2 * s1
+        c1 = n2 * s0 - n0 * s2
+        c2 = n0 * s1 - n1 * s0
+        tpi[k, 0] = -ai * c0
+        tpi[k, 1] = -ai * c1
+        tpi[k, 2] = -ai * c2
+        tpj[k, 0] = -aj * c0
+        tpj[k, 1] = -aj * c1
+        tpj[k, 2] = -aj * c2
         fnp[k] = fn
 
 
@@ -166,77 +231,125 @@ def _wall_forces(dim, x, r, box, wcand, fw, kw, wforce, wcount):
             fw[i, a] = f
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _integrate(dim, dt, x, v, w, r, minv, iinv, fext, fw, fpair, tpi, tpj, istart, jstart, jidx, damping,
-                x_ref, lim2, vlim, fnet, flags):
-    n = x.shape[0]
-    for p in prange(n):
+               x_ref, lim2, vlim, fnet, flags):
+    """Gather the pair forces per particle in a fixed order, damp, and advance (leapfrog).
+
+    ``flags[0]`` is set when a particle has moved more than ``sqrt(lim2)`` since the last list
+    build, ``flags[1]`` when a velocity is NaN or exceeds ``sqrt(vlim)``.
+    """
+    if dim == 2:
+        _integrate_2d(dt, x, v, w, minv, iinv, fext, fw, fpair, tpi, tpj, istart, jstart, jidx, damping,
+                      x_ref, lim2, vlim, fnet, flags)
+    else:
+        _integrate_3d(dt, x, v, w, minv, iinv, fext, fw, fpair, tpi, tpj, istart, jstart, jidx, damping,
+                      x_ref, lim2, vlim, fnet, flags)
+
+
+@njit(cache=True, parallel=True)
+def _integrate_2d(dt, x, v, w, minv, iinv, fext, fw, fpair, tpi, tpj, istart, jstart, jidx, damping,
+                  x_ref, lim2, vlim, fnet, flags):
+    """2D case of :func:`_integrate`."""
+    for p in prange(np.uint64(x.shape[0])):
+        p1 = p + np.uint64(1)
         f0 = fw[p, 0] + fext[p, 0]
         f1 = fw[p, 1] + fext[p, 1]
         t0 = 0.0
-        if dim == 2:
-            for k in range(istart[p], istart[p + 1]):
-                f0 -= fpair[k, 0]
-                f1 -= fpair[k, 1]
-                t0 += tpi[k, 0]
-            for q in range(jstart[p], jstart[p + 1]):
-                k = jidx[q]
-                f0 += fpair[k, 0]
-                f1 += fpair[k, 1]
-                t0 += tpj[k, 0]
-            fnet[p, 0] = f0
-            fnet[p, 1] = f1
-            v0 = v[p, 0]; v1 = v[p, 1]
-            g0 = f0 - damping * abs(f0) * np.sign(v0)
-            g1 = f1 - damping * abs(f1) * np.sign(v1)
-            mi = minv[p] * dt
-            v0 += g0 * mi; v1 += g1 * mi
-            v[p, 0] = v0; v[p, 1] = v1
-            x[p, 0] += v0 * dt; x[p, 1] += v1 * dt
-            d0 = x[p, 0] - x_ref[p, 0]; d1 = x[p, 1] - x_ref[p, 1]
-            dsp = d0 * d0 + d1 * d1
-            vv = v0 * v0 + v1 * v1
-            w0 = w[p, 0]
-            w[p, 0] = w0 + (t0 - damping * abs(t0) * np.sign(w0)) * iinv[p] * dt
-        else:
-            f2 = fw[p, 2] + fext[p, 2]
-            t1 = 0.0
-            t2 = 0.0
-            for k in range(istart[p], istart[p + 1]):
-                f0 -= fpair[k, 0]
-                f1 -= fpair[k, 1]
-                f2 -= fpair[k, 2]
-                t0 += tpi[k, 0]
-                t1 += tpi[k, 1]
-                t2 += tpi[k, 2]
-            for q in range(jstart[p], jstart[p + 1]):
-                k = jidx[q]
-                f0 += fpair[k, 0]
-                f1 += fpair[k, 1]
-                f2 += fpair[k, 2]
-                t0 += tpj[k, 0]
-                t1 += tpj[k, 1]
-                t2 += tpj[k, 2]
-            fnet[p, 0] = f0
-            fnet[p, 1] = f1
-            fnet[p, 2] = f2
-            mi = minv[p] * dt
-            dsp = 0.0
-            vv = 0.0
-            for c in range(3):
-                fc = f0 if c == 0 else (f1 if c == 1 else f2)
-                vc = v[p, c]
-                vc += (fc - damping * abs(fc) * np.sign(vc)) * mi
-                v[p, c] = vc
-                x[p, c] += vc * dt
-                dd = x[p, c] - x_ref[p, c]
-                dsp += dd * dd
-                vv += vc * vc
-            ii = iinv[p] * dt
-            for c in range(3):
-                tc = t0 if c == 0 else (t1 if c == 1 else t2)
-                wc = w[p, c]
-                w[p, c] = wc + (tc - damping * abs(tc) * np.sign(wc)) * ii
+        for k in range(np.uint64(istart[p]), np.uint64(istart[p1])):
+            f0 -= fpair[k, 0]
+            f1 -= fpair[k, 1]
+            t0 += tpi[k, 0]
+        for q in range(np.uint64(jstart[p]), np.uint64(jstart[p1])):
+            k = np.uint64(jidx[q])
+            f0 += fpair[k, 0]
+            f1 += fpair[k, 1]
+            t0 += tpj[k, 0]
+        fnet[p, 0] = f0
+        fnet[p, 1] = f1
+        v0 = v[p, 0]
+        v1 = v[p, 1]
+        g0 = f0 - damping * abs(f0) * np.sign(v0)
+        g1 = f1 - damping * abs(f1) * np.sign(v1)
+        mi = minv[p] * dt
+        v0 += g0 * mi
+        v1 += g1 * mi
+        v[p, 0] = v0
+        v[p, 1] = v1
+        x0 = x[p, 0] + v0 * dt
+        x1 = x[p, 1] + v1 * dt
+        x[p, 0] = x0
+        x[p, 1] = x1
+        d0 = x0 - x_ref[p, 0]
+        d1 = x1 - x_ref[p, 1]
+        dsp = d0 * d0 + d1 * d1
+        vv = v0 * v0 + v1 * v1
+        w0 = w[p, 0]
+        w[p, 0] = w0 + (t0 - damping * abs(t0) * np.sign(w0)) * iinv[p] * dt
+        if dsp > lim2:
+            flags[0] = 1
+        if not (vv <= vlim[p]):
+            flags[1] = 1
+
+
+@njit(cache=True, parallel=True)
+def _integrate_3d(dt, x, v, w, minv, iinv, fext, fw, fpair, tpi, tpj, istart, jstart, jidx, damping,
+                  x_ref, lim2, vlim, fnet, flags):
+    """3D case of :func:`_integrate`."""
+    for p in prange(np.uint64(x.shape[0])):
+        p1 = p + np.uint64(1)
+        f0 = fw[p, 0] + fext[p, 0]
+        f1 = fw[p, 1] + fext[p, 1]
+        f2 = fw[p, 2] + fext[p, 2]
+        t0 = 0.0
+        t1 = 0.0
+        t2 = 0.0
+        for k in range(np.uint64(istart[p]), np.uint64(istart[p1])):
+            f0 -= fpair[k, 0]
+            f1 -= fpair[k, 1]
+            f2 -= fpair[k, 2]
+            t0 += tpi[k, 0]
+            t1 += tpi[k, 1]
+            t2 += tpi[k, 2]
+        for q in range(np.uint64(jstart[p]), np.uint64(jstart[p1])):
+            k = np.uint64(jidx[q])
+            f0 += fpair[k, 0]
+            f1 += fpair[k, 1]
+            f2 += fpair[k, 2]
+            t0 += tpj[k, 0]
+            t1 += tpj[k, 1]
+            t2 += tpj[k, 2]
+        fnet[p, 0] = f0
+        fnet[p, 1] = f1
+        fnet[p, 2] = f2
+        mi = minv[p] * dt
+        v0 = v[p, 0]
+        v1 = v[p, 1]
+        v2 = v[p, 2]
+        v0 += (f0 - damping * abs(f0) * np.sign(v0)) * mi
+        v1 += (f1 - damping * abs(f1) * np.sign(v1)) * mi
+        v2 += (f2 - damping * abs(f2) * np.sign(v2)) * mi
+        v[p, 0] = v0
+        v[p, 1] = v1
+        v[p, 2] = v2
+        x0 = x[p, 0] + v0 * dt
+        x1 = x[p, 1] + v1 * dt
+        x2 = x[p, 2] + v2 * dt
+        x[p, 0] = x0
+        x[p, 1] = x1
+        x[p, 2] = x2
+        d0 = x0 - x_ref[p, 0]
+        d1 = x1 - x_ref[p, 1]
+        d2 = x2 - x_ref[p, 2]
+        dsp = d0 * d0 + d1 * d1 + d2 * d2
+        vv = v0 * v0 + v1 * v1 + v2 * v2
+        ii = iinv[p] * dt
+        w0 = w[p, 0]
+        w1 = w[p, 1]
+        w2 = w[p, 2]
+        w[p, 0] = w0 + (t0 - damping * abs(t0) * np.sign(w0)) * ii
+        w[p, 1] = w1 + (t1 - damping * abs(t1) * np.sign(w1)) * ii
+        w[p, 2] = w2 + (t2 - damping * abs(t2) * np.sign(w2)) * ii
         if dsp > lim2:
             flags[0] = 1
         if not (vv <= vlim[p]):
