@@ -38,6 +38,39 @@ def fit_slope(x: np.ndarray, y: np.ndarray) -> float:
     return float(np.dot(xm, y - y.mean()) / den) if den > 0 else float("nan")
 
 
+def branch_slopes(axial_strain: np.ndarray, axial_stress: np.ndarray, lateral_strain: np.ndarray,
+                  n_loading: int, unload: bool) -> tuple[float, float, float | None, bool | None]:
+    """The figures every dynamic engine reads off a recorded curve, by one definition.
+
+    Parameters
+    ----------
+    axial_strain, axial_stress, lateral_strain : ndarray, shape (T,)
+        The recorded curve (-, Pa, -); the first ``n_loading`` samples are the loading branch,
+        the rest (from sample ``n_loading - 1``) the unloading branch.
+    n_loading : int
+    unload : bool
+        Whether an unloading branch was run.
+
+    Returns
+    -------
+    slope : float
+        Loading slope ``dsigma/deps``, Pa.
+    lateral_ratio : float
+        ``-deps_lat / deps_ax`` on the loading branch.
+    slope_unload : float or None
+        Unloading slope, Pa.
+    returned : bool or None
+        Whether the unloading slope is within 1% of the loading slope (Fig. 5 check).
+    """
+    nl = int(n_loading)
+    slope = fit_slope(axial_strain[:nl], axial_stress[:nl])
+    ratio = -fit_slope(axial_strain[:nl], lateral_strain[:nl])
+    if not unload:
+        return slope, ratio, None, None
+    su = fit_slope(axial_strain[nl - 1:], axial_stress[nl - 1:])
+    return slope, ratio, su, bool(abs(su - slope) <= 0.01 * abs(slope))
+
+
 @dataclass(frozen=True)
 class TestResult:
     """One small-strain test.

@@ -26,7 +26,7 @@ from ..contacts import packing_stats
 from ..errors import SetupError
 from ..interface import Simulator
 from ..packing import Packing
-from ..results import TestResult, fit_slope
+from ..results import TestResult, branch_slopes
 from ..spec import PackingSpec, ProgressFn, TestParams
 from . import generate, procedures
 from .options import resolve
@@ -97,12 +97,8 @@ class NumbaDEM(Simulator):
         cv = procedures.load(state, test, stress, params.strain, rate, params.unload, opts["samples"],
                              progress)
         nl = cv.n_loading
-        slope = fit_slope(cv.axial_strain[:nl], cv.axial_stress[:nl])
-        lat = -fit_slope(cv.axial_strain[:nl], cv.lateral_strain[:nl])
-        su = ret = None
-        if params.unload:
-            su = fit_slope(cv.axial_strain[nl - 1:], cv.axial_stress[nl - 1:])
-            ret = bool(abs(su - slope) <= 0.01 * abs(slope))
+        slope, lat, su, ret = branch_slopes(cv.axial_strain, cv.axial_stress, cv.lateral_strain, nl,
+                                            params.unload)
         ub, ke = state.balance()
         return TestResult(
             test=test, dim=packing.dim, axial_strain=cv.axial_strain, axial_stress=cv.axial_stress,

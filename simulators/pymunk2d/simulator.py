@@ -38,7 +38,7 @@ from ..contacts import packing_stats
 from ..errors import SetupError, check_positive
 from ..interface import Simulator
 from ..packing import Material, Packing
-from ..results import TestResult, fit_slope
+from ..results import TestResult, branch_slopes
 from ..spec import PackingSpec, ProgressFn, TestParams
 from .generate import random_assembly
 from .law import critical_timestep
@@ -127,12 +127,8 @@ class PymunkDEM(Simulator):
         c = load(world, test, params.strain, rate, stress, params.unload, opt["servo_gain"], max_step,
                  int(opt["samples"]), progress)
         nl = c.n_loading
-        slope = fit_slope(c.axial_strain[:nl], c.axial_stress[:nl])
-        lateral_ratio = -fit_slope(c.axial_strain[:nl], c.lateral_strain[:nl])
-        slope_unload = returned = None
-        if params.unload:
-            slope_unload = fit_slope(c.axial_strain[nl - 1:], c.axial_stress[nl - 1:])
-            returned = bool(abs(slope_unload - slope) <= 0.01 * abs(slope))
+        slope, lateral_ratio, slope_unload, returned = branch_slopes(
+            c.axial_strain, c.axial_stress, c.lateral_strain, nl, params.unload)
         return TestResult(
             test=test, dim=2, axial_strain=c.axial_strain, axial_stress=c.axial_stress,
             lateral_strain=c.lateral_strain, lateral_stress=c.lateral_stress, n_loading=nl,
