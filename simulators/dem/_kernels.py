@@ -51,161 +51,315 @@ WALL_VELOCITY = 1
 WALL_SERVO = 2
 
 
+#: pairs per parallel work item: the gather buffer of one chunk stays in L1/L2 between the
+#: gather and the vectorised contact loop
+CHUNK = 256
+
+
+def layout(dim: int) -> tuple[int, int]:
+    """Rows of the per-pair gather buffer ``g`` and of the per-pair output ``po`` in ``dim``.
+
+    ``g`` (2D): ``d0 d1 dv0 dv1 wi wj ri rj``; (3D): ``d0-2 dv0-2 wi0-2 wj0-2 ri rj``.
+    ``po``: forces on ``j`` (``dim`` rows), torques on ``i`` and on ``j`` (``nrot`` rows each),
+    normal force magnitude (last row, :func:`fn_row`).
+    """
+    return (8, 5) if dim == 2 else (14, 10)
+
+
+def fn_row(dim: int) -> int:
+    """Row of ``po`` holding the normal force magnitude."""
+    return layout(dim)[1] - 1
+
+
 @njit(cache=True)
-def _pair_forces(dim, dt, x, v, w, r, pi, pj, shear, fpair, tpi, tpj, fnp, kn, ks, mu):
-    """Contact forces of every Verlet pair (see the module docstring) into the per-pair arrays."""
+def _pair_forces(dim, dt, x, v, w, r, pi, pj, g, sh, po, kn, ks, mu):
+    """Contact forces of every Verlet pair (see the module docstring) into ``po``.
+
+    ``g`` is scratch of shape ``(layout(dim)[0], M)``; ``sh`` the shear springs, shape
+    ``(dim, M)``; ``po`` the output, shape ``(layout(dim)[1], M)``.
+    """
     if dim == 2:
-        _pair_forces_2d(dt, x, v, w, r, pi, pj, shear, fpair, tpi, tpj, fnp, kn, ks, mu)
+        _pair_forces_2d(dt, x, v, w, r, pi, pj, g, sh, po, kn, ks, mu)
     else:
-        _pair_forces_3d(dt, x, v, w, r, pi, pj, shear, fpair, tpi, tpj, fnp, kn, ks, mu)
+        _pair_forces_3d(dt, x, v, w, r, pi, pj, g, sh, po, kn, ks, mu)
 
 
 @njit(cache=True, parallel=True)
-def _pair_forces_2d(dt, x, v, w, r, pi, pj, shear, fpair, tpi, tpj, fnp, kn, ks, mu):
-    """2D case of :func:`_pair_forces` (a separate loop without run-time ``dim`` branches)."""
-    kdt = ks * dt
-    # unsigned indices: numba then emits no negative-index wraparound code (~10% of the loop)
-    for k in prange(np.uint64(pi.shape[0])):
+def _pair_forces_2d(dt, x, v, w, r, pi, pj, g, sh, po, kn, ks, mu):
+    """2D: per chunk of pairs, gather (indirect loads) then the vectorised contact law."""
+    m = pi.shape[0]
+    nch = (m + CHUNK - 1) // CHUNK
+    for c in prange(nch):
+        k0 = c * CHUNK
+        k1 = min(k0 + CHUNK, m)
+        _gather_2d(x, v, w, r, pi, pj, g, k0, k1)
+        if _contact_2d(dt, g, sh, po, kn, ks, mu, k0, k1) > 0:
+            _slide_2d(g, sh, po, mu, k0, k1)
+
+
+@njit(cache=True, parallel=True)
+def _pair_forces_3d(dt, x, v, w, r, pi, pj, g, sh, po, kn, ks, mu):
+    """3D case of :func:`_pair_forces_2d`."""
+    m = pi.shape[0]
+    nch = (m + CHUNK - 1) // CHUNK
+    for c in prange(nch):
+        k0 = c * CHUNK
+        k1 = min(k0 + CHUNK, m)
+        _gather_3d(x, v, w, r, pi, pj, g, k0, k1)
+        if _contact_3d(dt, g, sh, po, kn, ks, mu, k0, k1) > 0:
+            _slide_3d(g, sh, po, mu, k0, k1)
+
+
+@njit(cache=True, inline="always")
+def _gather_2d(x, v, w, r, pi, pj, g, k0, k1):
+    """Copy what pairs ``k0:k1`` need from both particles into the rows of ``g``."""
+    # unsigned: numba then emits no negative-index wraparound branch, which blocks vectorisation
+    for k in range(np.uint64(k0), np.uint64(k1)):
+        # unsigned indices: numba then emits no negative-index wraparound code
         i = np.uint64(pi[k])
         j = np.uint64(pj[k])
-        d0 = x[j, 0] - x[i, 0]
-        d1 = x[j, 1] - x[i, 1]
+        g[0, k] = x[j, 0] - x[i, 0]
+        g[1, k] = x[j, 1] - x[i, 1]
+        g[2, k] = v[j, 0] - v[i, 0]
+        g[3, k] = v[j, 1] - v[i, 1]
+        g[4, k] = w[i, 0]
+        g[5, k] = w[j, 0]
+        g[6, k] = r[i]
+        g[7, k] = r[j]
+
+
+@njit(cache=True, inline="always")
+def _gather_3d(x, v, w, r, pi, pj, g, k0, k1):
+    """3D case of :func:`_gather_2d`."""
+    # unsigned: numba then emits no negative-index wraparound branch, which blocks vectorisation
+    for k in range(np.uint64(k0), np.uint64(k1)):
+        i = np.uint64(pi[k])
+        j = np.uint64(pj[k])
+        g[0, k] = x[j, 0] - x[i, 0]
+        g[1, k] = x[j, 1] - x[i, 1]
+        g[2, k] = x[j, 2] - x[i, 2]
+        g[3, k] = v[j, 0] - v[i, 0]
+        g[4, k] = v[j, 1] - v[i, 1]
+        g[5, k] = v[j, 2] - v[i, 2]
+        g[6, k] = w[i, 0]
+        g[7, k] = w[i, 1]
+        g[8, k] = w[i, 2]
+        g[9, k] = w[j, 0]
+        g[10, k] = w[j, 1]
+        g[11, k] = w[j, 2]
+        g[12, k] = r[i]
+        g[13, k] = r[j]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _contact_2d(dt, g, sh, po, kn, ks, mu, k0, k1):
+    """The 2D contact law on pairs ``k0:k1``: branch-free, so LLVM vectorises it (AVX2: 4 pairs).
+
+    Every quantity is computed for every pair and the branches of the law become selects, which
+    give bitwise the values of the branching form; a pair out of contact gets zero everywhere.
+    ``error_model="numpy"``: a 0/0 of a discarded lane is a NaN, not an exception.
+
+    The Coulomb cap (a square root and a division per pair, needed by few) is left to
+    :func:`_slide_2d`: this loop writes every contact as sticking and returns how many slide.
+    """
+    kdt = ks * dt
+    nslide = 0
+    d0a, d1a, dv0a, dv1a, wia, wja, ria, rja = g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7]
+    s0a, s1a = sh[0], sh[1]
+    f0a, f1a, tia, tja, fna = po[0], po[1], po[2], po[3], po[4]
+    # unsigned: numba then emits no negative-index wraparound branch, which blocks vectorisation
+    for k in range(np.uint64(k0), np.uint64(k1)):
+        d0 = d0a[k]
+        d1 = d1a[k]
         dist2 = d0 * d0 + d1 * d1
-        rs = r[i] + r[j]
-        if dist2 >= rs * rs:
-            shear[k, 0] = 0.0
-            shear[k, 1] = 0.0
-            fpair[k, 0] = 0.0
-            fpair[k, 1] = 0.0
-            tpi[k, 0] = 0.0
-            tpj[k, 0] = 0.0
-            fnp[k] = 0.0
-            continue
+        ri = ria[k]
+        rj = rja[k]
+        rs = ri + rj
+        touch = dist2 < rs * rs
         dist = np.sqrt(dist2)
         ov = rs - dist
         n0 = d0 / dist
         n1 = d1 / dist
-        ai = r[i] - 0.5 * ov
-        aj = r[j] - 0.5 * ov
+        ai = ri - 0.5 * ov
+        aj = rj - 0.5 * ov
         # relative contact velocity v_c = v_j - v_i - (aj wj + ai wi) x n
-        om = aj * w[j, 0] + ai * w[i, 0]
-        vc0 = v[j, 0] - v[i, 0] + om * n1
-        vc1 = v[j, 1] - v[i, 1] - om * n0
+        om = aj * wja[k] + ai * wia[k]
+        vc0 = dv0a[k] + om * n1
+        vc1 = dv1a[k] - om * n0
         vn = vc0 * n0 + vc1 * n1
         vt0 = vc0 - vn * n0
         vt1 = vc1 - vn * n1
         # rotate the stored shear force into the current tangent plane, keeping its magnitude
-        s0 = shear[k, 0]
-        s1 = shear[k, 1]
+        s0 = s0a[k]
+        s1 = s1a[k]
         old2 = s0 * s0 + s1 * s1
-        if old2 > 0.0:
-            sn = s0 * n0 + s1 * n1
-            s0 -= sn * n0
-            s1 -= sn * n1
-            new2 = s0 * s0 + s1 * s1
-            if new2 > 0.0:
-                f = np.sqrt(old2 / new2)
-                s0 *= f
-                s1 *= f
+        sn = s0 * n0 + s1 * n1
+        t0 = s0 - sn * n0
+        t1 = s1 - sn * n1
+        new2 = t0 * t0 + t1 * t1
+        f = np.sqrt(old2 / new2)
+        rot = (old2 > 0.0) & (new2 > 0.0)
+        s0 = t0 * f if rot else s0
+        s1 = t1 * f if rot else s1
         s0 -= kdt * vt0
         s1 -= kdt * vt1
         fn = kn * ov
         lim = mu * fn
         mag2 = s0 * s0 + s1 * s1
-        if mag2 > lim * lim:
-            f = lim / np.sqrt(mag2)
-            s0 *= f
-            s1 *= f
-        shear[k, 0] = s0
-        shear[k, 1] = s1
-        fpair[k, 0] = fn * n0 + s0
-        fpair[k, 1] = fn * n1 + s1
+        nslide += 1 if touch and mag2 > lim * lim else 0
         cz = n0 * s1 - n1 * s0
-        tpi[k, 0] = -ai * cz
-        tpj[k, 0] = -aj * cz
-        fnp[k] = fn
+        s0a[k] = s0 if touch else 0.0
+        s1a[k] = s1 if touch else 0.0
+        f0a[k] = fn * n0 + s0 if touch else 0.0
+        f1a[k] = fn * n1 + s1 if touch else 0.0
+        tia[k] = -ai * cz if touch else 0.0
+        tja[k] = -aj * cz if touch else 0.0
+        fna[k] = fn if touch else 0.0
+    return nslide
 
 
-@njit(cache=True, parallel=True)
-def _pair_forces_3d(dt, x, v, w, r, pi, pj, shear, fpair, tpi, tpj, fnp, kn, ks, mu):
-    """3D case of :func:`_pair_forces`."""
+@njit(cache=True, inline="always")
+def _slide_2d(g, sh, po, mu, k0, k1):
+    """Coulomb cap of pairs ``k0:k1`` after :func:`_contact_2d`: a sliding pair's shear force is
+    scaled to ``mu Fn`` and its outputs rewritten (the geometry recomputed with the same
+    operations, so the values are bitwise those of a cap applied in line)."""
+    for k in range(np.uint64(k0), np.uint64(k1)):
+        fn = po[4, k]
+        lim = mu * fn
+        s0 = sh[0, k]
+        s1 = sh[1, k]
+        mag2 = s0 * s0 + s1 * s1
+        if mag2 > lim * lim:  # zero for pairs out of contact (their shear is zero)
+            d0 = g[0, k]
+            d1 = g[1, k]
+            dist = np.sqrt(d0 * d0 + d1 * d1)
+            ov = (g[6, k] + g[7, k]) - dist
+            n0 = d0 / dist
+            n1 = d1 / dist
+            cap = lim / np.sqrt(mag2)
+            s0 = s0 * cap
+            s1 = s1 * cap
+            cz = n0 * s1 - n1 * s0
+            sh[0, k] = s0
+            sh[1, k] = s1
+            po[0, k] = fn * n0 + s0
+            po[1, k] = fn * n1 + s1
+            po[2, k] = -(g[6, k] - 0.5 * ov) * cz
+            po[3, k] = -(g[7, k] - 0.5 * ov) * cz
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _contact_3d(dt, g, sh, po, kn, ks, mu, k0, k1):
+    """3D case of :func:`_contact_2d`."""
     kdt = ks * dt
-    # unsigned indices: numba then emits no negative-index wraparound code (~10% of the loop)
-    for k in prange(np.uint64(pi.shape[0])):
-        i = np.uint64(pi[k])
-        j = np.uint64(pj[k])
-        d0 = x[j, 0] - x[i, 0]
-        d1 = x[j, 1] - x[i, 1]
-        d2 = x[j, 2] - x[i, 2]
+    nslide = 0
+    # unsigned: numba then emits no negative-index wraparound branch, which blocks vectorisation
+    for k in range(np.uint64(k0), np.uint64(k1)):
+        d0 = g[0, k]
+        d1 = g[1, k]
+        d2 = g[2, k]
         dist2 = d0 * d0 + d1 * d1 + d2 * d2
-        rs = r[i] + r[j]
-        if dist2 >= rs * rs:
-            for c in range(3):
-                shear[k, c] = 0.0
-                fpair[k, c] = 0.0
-                tpi[k, c] = 0.0
-                tpj[k, c] = 0.0
-            fnp[k] = 0.0
-            continue
+        ri = g[12, k]
+        rj = g[13, k]
+        rs = ri + rj
+        touch = dist2 < rs * rs
         dist = np.sqrt(dist2)
         ov = rs - dist
         n0 = d0 / dist
         n1 = d1 / dist
         n2 = d2 / dist
-        ai = r[i] - 0.5 * ov
-        aj = r[j] - 0.5 * ov
-        o0 = aj * w[j, 0] + ai * w[i, 0]
-        o1 = aj * w[j, 1] + ai * w[i, 1]
-        o2 = aj * w[j, 2] + ai * w[i, 2]
-        vc0 = v[j, 0] - v[i, 0] - (o1 * n2 - o2 * n1)
-        vc1 = v[j, 1] - v[i, 1] - (o2 * n0 - o0 * n2)
-        vc2 = v[j, 2] - v[i, 2] - (o0 * n1 - o1 * n0)
+        ai = ri - 0.5 * ov
+        aj = rj - 0.5 * ov
+        o0 = aj * g[9, k] + ai * g[6, k]
+        o1 = aj * g[10, k] + ai * g[7, k]
+        o2 = aj * g[11, k] + ai * g[8, k]
+        vc0 = g[3, k] - (o1 * n2 - o2 * n1)
+        vc1 = g[4, k] - (o2 * n0 - o0 * n2)
+        vc2 = g[5, k] - (o0 * n1 - o1 * n0)
         vn = vc0 * n0 + vc1 * n1 + vc2 * n2
         vt0 = vc0 - vn * n0
         vt1 = vc1 - vn * n1
         vt2 = vc2 - vn * n2
-        s0 = shear[k, 0]
-        s1 = shear[k, 1]
-        s2 = shear[k, 2]
+        s0 = sh[0, k]
+        s1 = sh[1, k]
+        s2 = sh[2, k]
         old2 = s0 * s0 + s1 * s1 + s2 * s2
-        if old2 > 0.0:
-            sn = s0 * n0 + s1 * n1 + s2 * n2
-            s0 -= sn * n0
-            s1 -= sn * n1
-            s2 -= sn * n2
-            new2 = s0 * s0 + s1 * s1 + s2 * s2
-            if new2 > 0.0:
-                f = np.sqrt(old2 / new2)
-                s0 *= f
-                s1 *= f
-                s2 *= f
+        sn = s0 * n0 + s1 * n1 + s2 * n2
+        t0 = s0 - sn * n0
+        t1 = s1 - sn * n1
+        t2 = s2 - sn * n2
+        new2 = t0 * t0 + t1 * t1 + t2 * t2
+        f = np.sqrt(old2 / new2)
+        rot = (old2 > 0.0) & (new2 > 0.0)
+        s0 = t0 * f if rot else s0
+        s1 = t1 * f if rot else s1
+        s2 = t2 * f if rot else s2
         s0 -= kdt * vt0
         s1 -= kdt * vt1
         s2 -= kdt * vt2
         fn = kn * ov
         lim = mu * fn
         mag2 = s0 * s0 + s1 * s1 + s2 * s2
-        if mag2 > lim * lim:
-            f = lim / np.sqrt(mag2)
-            s0 *= f
-            s1 *= f
-            s2 *= f
-        shear[k, 0] = s0
-        shear[k, 1] = s1
-        shear[k, 2] = s2
-        fpair[k, 0] = fn * n0 + s0
-        fpair[k, 1] = fn * n1 + s1
-        fpair[k, 2] = fn * n2 + s2
+        nslide += 1 if touch and mag2 > lim * lim else 0
         c0 = n1 * s2 - n2 * s1
         c1 = n2 * s0 - n0 * s2
         c2 = n0 * s1 - n1 * s0
-        tpi[k, 0] = -ai * c0
-        tpi[k, 1] = -ai * c1
-        tpi[k, 2] = -ai * c2
-        tpj[k, 0] = -aj * c0
-        tpj[k, 1] = -aj * c1
-        tpj[k, 2] = -aj * c2
-        fnp[k] = fn
+        sh[0, k] = s0 if touch else 0.0
+        sh[1, k] = s1 if touch else 0.0
+        sh[2, k] = s2 if touch else 0.0
+        po[0, k] = fn * n0 + s0 if touch else 0.0
+        po[1, k] = fn * n1 + s1 if touch else 0.0
+        po[2, k] = fn * n2 + s2 if touch else 0.0
+        po[3, k] = -ai * c0 if touch else 0.0
+        po[4, k] = -ai * c1 if touch else 0.0
+        po[5, k] = -ai * c2 if touch else 0.0
+        po[6, k] = -aj * c0 if touch else 0.0
+        po[7, k] = -aj * c1 if touch else 0.0
+        po[8, k] = -aj * c2 if touch else 0.0
+        po[9, k] = fn if touch else 0.0
+    return nslide
+
+
+@njit(cache=True, inline="always")
+def _slide_3d(g, sh, po, mu, k0, k1):
+    """3D case of :func:`_slide_2d`."""
+    for k in range(np.uint64(k0), np.uint64(k1)):
+        fn = po[9, k]
+        lim = mu * fn
+        s0 = sh[0, k]
+        s1 = sh[1, k]
+        s2 = sh[2, k]
+        mag2 = s0 * s0 + s1 * s1 + s2 * s2
+        if mag2 > lim * lim:  # zero for pairs out of contact (their shear is zero)
+            d0 = g[0, k]
+            d1 = g[1, k]
+            d2 = g[2, k]
+            dist = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            ov = (g[12, k] + g[13, k]) - dist
+            n0 = d0 / dist
+            n1 = d1 / dist
+            n2 = d2 / dist
+            ai = g[12, k] - 0.5 * ov
+            aj = g[13, k] - 0.5 * ov
+            cap = lim / np.sqrt(mag2)
+            s0 = s0 * cap
+            s1 = s1 * cap
+            s2 = s2 * cap
+            c0 = n1 * s2 - n2 * s1
+            c1 = n2 * s0 - n0 * s2
+            c2 = n0 * s1 - n1 * s0
+            sh[0, k] = s0
+            sh[1, k] = s1
+            sh[2, k] = s2
+            po[0, k] = fn * n0 + s0
+            po[1, k] = fn * n1 + s1
+            po[2, k] = fn * n2 + s2
+            po[3, k] = -ai * c0
+            po[4, k] = -ai * c1
+            po[5, k] = -ai * c2
+            po[6, k] = -aj * c0
+            po[7, k] = -aj * c1
+            po[8, k] = -aj * c2
 
 
 @njit(cache=True)
@@ -232,7 +386,7 @@ def _wall_forces(dim, x, r, box, wcand, fw, kw, wforce, wcount):
 
 
 @njit(cache=True)
-def _integrate(dim, dt, x, v, w, r, minv, iinv, fext, fw, fpair, tpi, tpj, istart, jstart, jidx, damping,
+def _integrate(dim, dt, x, v, w, r, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
                x_ref, lim2, vlim, fnet, flags):
     """Gather the pair forces per particle in a fixed order, damp, and advance (leapfrog).
 
@@ -240,15 +394,15 @@ def _integrate(dim, dt, x, v, w, r, minv, iinv, fext, fw, fpair, tpi, tpj, istar
     build, ``flags[1]`` when a velocity is NaN or exceeds ``sqrt(vlim)``.
     """
     if dim == 2:
-        _integrate_2d(dt, x, v, w, minv, iinv, fext, fw, fpair, tpi, tpj, istart, jstart, jidx, damping,
+        _integrate_2d(dt, x, v, w, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
                       x_ref, lim2, vlim, fnet, flags)
     else:
-        _integrate_3d(dt, x, v, w, minv, iinv, fext, fw, fpair, tpi, tpj, istart, jstart, jidx, damping,
+        _integrate_3d(dt, x, v, w, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
                       x_ref, lim2, vlim, fnet, flags)
 
 
 @njit(cache=True, parallel=True)
-def _integrate_2d(dt, x, v, w, minv, iinv, fext, fw, fpair, tpi, tpj, istart, jstart, jidx, damping,
+def _integrate_2d(dt, x, v, w, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
                   x_ref, lim2, vlim, fnet, flags):
     """2D case of :func:`_integrate`."""
     for p in prange(np.uint64(x.shape[0])):
@@ -257,14 +411,14 @@ def _integrate_2d(dt, x, v, w, minv, iinv, fext, fw, fpair, tpi, tpj, istart, js
         f1 = fw[p, 1] + fext[p, 1]
         t0 = 0.0
         for k in range(np.uint64(istart[p]), np.uint64(istart[p1])):
-            f0 -= fpair[k, 0]
-            f1 -= fpair[k, 1]
-            t0 += tpi[k, 0]
+            f0 -= po[0, k]
+            f1 -= po[1, k]
+            t0 += po[2, k]
         for q in range(np.uint64(jstart[p]), np.uint64(jstart[p1])):
             k = np.uint64(jidx[q])
-            f0 += fpair[k, 0]
-            f1 += fpair[k, 1]
-            t0 += tpj[k, 0]
+            f0 += po[0, k]
+            f1 += po[1, k]
+            t0 += po[3, k]
         fnet[p, 0] = f0
         fnet[p, 1] = f1
         v0 = v[p, 0]
@@ -293,7 +447,7 @@ def _integrate_2d(dt, x, v, w, minv, iinv, fext, fw, fpair, tpi, tpj, istart, js
 
 
 @njit(cache=True, parallel=True)
-def _integrate_3d(dt, x, v, w, minv, iinv, fext, fw, fpair, tpi, tpj, istart, jstart, jidx, damping,
+def _integrate_3d(dt, x, v, w, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
                   x_ref, lim2, vlim, fnet, flags):
     """3D case of :func:`_integrate`."""
     for p in prange(np.uint64(x.shape[0])):
@@ -305,20 +459,20 @@ def _integrate_3d(dt, x, v, w, minv, iinv, fext, fw, fpair, tpi, tpj, istart, js
         t1 = 0.0
         t2 = 0.0
         for k in range(np.uint64(istart[p]), np.uint64(istart[p1])):
-            f0 -= fpair[k, 0]
-            f1 -= fpair[k, 1]
-            f2 -= fpair[k, 2]
-            t0 += tpi[k, 0]
-            t1 += tpi[k, 1]
-            t2 += tpi[k, 2]
+            f0 -= po[0, k]
+            f1 -= po[1, k]
+            f2 -= po[2, k]
+            t0 += po[3, k]
+            t1 += po[4, k]
+            t2 += po[5, k]
         for q in range(np.uint64(jstart[p]), np.uint64(jstart[p1])):
             k = np.uint64(jidx[q])
-            f0 += fpair[k, 0]
-            f1 += fpair[k, 1]
-            f2 += fpair[k, 2]
-            t0 += tpj[k, 0]
-            t1 += tpj[k, 1]
-            t2 += tpj[k, 2]
+            f0 += po[0, k]
+            f1 += po[1, k]
+            f2 += po[2, k]
+            t0 += po[6, k]
+            t1 += po[7, k]
+            t2 += po[8, k]
         fnet[p, 0] = f0
         fnet[p, 1] = f1
         fnet[p, 2] = f2
@@ -392,7 +546,7 @@ def _move_walls(dim, dt, box, wall_mode, wall_target, wall_vel, wforce, wcount, 
 
 
 @njit(cache=True)
-def _run(nsteps, dim, dt, x, v, w, r, minv, iinv, fext, pi, pj, shear, fpair, tpi, tpj, fnp,
+def _run(nsteps, dim, dt, x, v, w, r, minv, iinv, fext, pi, pj, g, sh, po,
          istart, jstart, jidx, wcand, fw, box, box_ref, x_ref, wall_mode, wall_target, wall_vel, kn, ks, mu,
          kw, damping, gain, vmax, half_skin, vlim, fnet, wforce, wcount, area, box_at_force, flags):
     """Advance up to ``nsteps`` steps; stop early when a rebuild is due or on blow-up.
@@ -415,12 +569,12 @@ def _run(nsteps, dim, dt, x, v, w, r, minv, iinv, fext, pi, pj, shear, fpair, tp
         if lim <= 0.0:
             flags[0] = 1
             break
-        _pair_forces(dim, dt, x, v, w, r, pi, pj, shear, fpair, tpi, tpj, fnp, kn, ks, mu)
+        _pair_forces(dim, dt, x, v, w, r, pi, pj, g, sh, po, kn, ks, mu)
         _wall_forces(dim, x, r, box, wcand, fw, kw, wforce, wcount)
         for a in range(dim):
             box_at_force[a, 0] = box[a, 0]
             box_at_force[a, 1] = box[a, 1]
-        _integrate(dim, dt, x, v, w, r, minv, iinv, fext, fw, fpair, tpi, tpj, istart, jstart, jidx, damping,
+        _integrate(dim, dt, x, v, w, r, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
                    x_ref, lim * lim, vlim, fnet, flags)
         _move_walls(dim, dt, box, wall_mode, wall_target, wall_vel, wforce, wcount, kw, gain, vmax, area)
         done += 1
@@ -430,7 +584,7 @@ def _run(nsteps, dim, dt, x, v, w, r, minv, iinv, fext, pi, pj, shear, fpair, tp
 
 
 @njit(cache=True)
-def _balance(dim, fnet, fnp, fpair, v, w, m, inertia):
+def _balance(dim, fnet, po, v, w, m, inertia):
     """Serial sums: (mean |net force|, mean |contact force| over touching pairs, kinetic energy)."""
     n = fnet.shape[0]
     s = 0.0
@@ -448,11 +602,12 @@ def _balance(dim, fnet, fnp, fpair, v, w, m, inertia):
         ke += 0.5 * (m[p] * vv + inertia[p] * ww)
     sc = 0.0
     nc = 0
+    fnp = po[po.shape[0] - 1]
     for k in range(fnp.shape[0]):
         if fnp[k] > 0.0:
             q = 0.0
             for c in range(dim):
-                q += fpair[k, c] * fpair[k, c]
+                q += po[c, k] * po[c, k]
             sc += np.sqrt(q)
             nc += 1
     return s / max(n, 1), sc / max(nc, 1), ke

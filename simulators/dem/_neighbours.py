@@ -17,8 +17,25 @@ NEIGHBOUR_METHODS = ("cells", "kdtree")
 
 
 @njit(cache=True)
-def _cell_index(dim, x, lo, inv, ncell):
+def _bounds(x):
+    """Per-axis min and max of ``x`` (N, dim) in one pass (numpy's axis-0 reductions of an
+    (N, 2) array take a millisecond at 32k)."""
+    lo = x[0].copy()
+    hi = x[0].copy()
+    for p in range(1, x.shape[0]):
+        for a in range(x.shape[1]):
+            lo[a] = min(lo[a], x[p, a])
+            hi[a] = max(hi[a], x[p, a])
+    return lo, hi
+
+
+@njit(cache=True)
+def _bin(dim, x, lo, inv, ncell):
+    """Counting sort of the particles into cells: (cell of each particle, CSR ``start``, ``order``)."""
     n = x.shape[0]
+    ntot = 1
+    for a in range(dim):
+        ntot *= ncell[a]
     cid = np.empty(n, np.int64)
     for p in range(n):
         c = 0
@@ -30,74 +47,151 @@ def _cell_index(dim, x, lo, inv, ncell):
                 q = ncell[a] - 1
             c = c * ncell[a] + q
         cid[p] = c
-    return cid
-
-
-@njit(cache=True)
-def _scan(i, dim, x, r, skin, cid, ncell, start, order, out, base, write):
-    """Neighbours ``j > i`` of particle ``i`` in the 3^dim cells around it; count (and write)."""
-    c = cid[i]
-    lo2 = 0
-    hi2 = 0
-    if dim == 3:
-        q2 = c % ncell[2]
-        c //= ncell[2]
-        lo2 = max(q2 - 1, 0)
-        hi2 = min(q2 + 1, ncell[2] - 1)
-    q1 = c % ncell[1]
-    q0 = c // ncell[1]
-    cnt = 0
-    for c0 in range(max(q0 - 1, 0), min(q0 + 1, ncell[0] - 1) + 1):
-        for c1 in range(max(q1 - 1, 0), min(q1 + 1, ncell[1] - 1) + 1):
-            for c2 in range(lo2, hi2 + 1):
-                cc = c0 * ncell[1] + c1
-                if dim == 3:
-                    cc = cc * ncell[2] + c2
-                for q in range(start[cc], start[cc + 1]):
-                    j = order[q]
-                    if j <= i:
-                        continue
-                    d2 = 0.0
-                    for a in range(dim):
-                        dd = x[j, a] - x[i, a]
-                        d2 += dd * dd
-                    cut = r[i] + r[j] + skin
-                    if d2 < cut * cut:
-                        if write:
-                            out[base + cnt] = j
-                        cnt += 1
-    if write:
-        out[base:base + cnt] = np.sort(out[base:base + cnt])
-    return cnt
-
-
-@njit(cache=True, parallel=True)
-def _cell_pairs(dim, x, r, skin, lo, inv, ncell):
-    """Sorted pairs (i<j) within ``r_i + r_j + skin`` by a cell list (cells >= the cutoff)."""
-    n = x.shape[0]
-    cid = _cell_index(dim, x, lo, inv, ncell)
-    ntot = 1
-    for a in range(dim):
-        ntot *= ncell[a]
-    order = np.argsort(cid, kind="mergesort")
     start = np.zeros(ntot + 1, np.int64)
     for p in range(n):
         start[cid[p] + 1] += 1
     for c in range(ntot):
         start[c + 1] += start[c]
-    counts = np.zeros(n, np.int64)
-    dummy = np.zeros(1, np.int64)
+    fill = start[:-1].copy()
+    order = np.empty(n, np.int64)
+    for p in range(n):
+        order[fill[cid[p]]] = p
+        fill[cid[p]] += 1
+    return cid, start, order
+
+
+@njit(cache=True, inline="always")
+def _sort_run(out, base, cnt):
+    """Insertion sort of ``out[base:base + cnt]`` (a few entries)."""
+    for a in range(base + 1, base + cnt):
+        v = out[a]
+        b = a
+        while b > base and out[b - 1] > v:
+            out[b] = out[b - 1]
+            b -= 1
+        out[b] = v
+
+
+@njit(cache=True)
+def _scan_2d(i, x, r, skin, cid, ncell, start, order, xs, rs, out, base):
+    """Neighbours ``j > i`` of particle ``i`` in the 3x3 cells around it, written sorted to
+    ``out[base:base + count]``; returns the count.
+
+    ``xs``, ``rs`` are the positions and radii in cell order (``xs[q] = x[order[q]]``), so the
+    scan reads memory in sequence (the three cells of a row are one run); every candidate is
+    written and kept or overwritten without a branch, and the short run is sorted at the end
+    (``out`` has room for every candidate). Unsigned indices: no wraparound code.
+    """
+    c = cid[i]
+    q1 = c % ncell[1]
+    q0 = c // ncell[1]
+    lo1 = max(q1 - 1, 0)
+    hi1 = min(q1 + 1, ncell[1] - 1) + 1
+    xi0 = x[i, 0]
+    xi1 = x[i, 1]
+    ri = r[i] + skin
+    cnt = 0
+    for c0 in range(max(q0 - 1, 0), min(q0 + 1, ncell[0] - 1) + 1):
+        cc = c0 * ncell[1]
+        for q in range(np.uint64(start[cc + lo1]), np.uint64(start[cc + hi1])):
+            j = order[q]
+            d0 = xs[q, 0] - xi0
+            d1 = xs[q, 1] - xi1
+            cut = ri + rs[q]
+            out[np.uint64(base + cnt)] = j
+            cnt += 1 if (j > i) & (d0 * d0 + d1 * d1 < cut * cut) else 0
+    _sort_run(out, base, cnt)
+    return cnt
+
+
+@njit(cache=True)
+def _scan_3d(i, x, r, skin, cid, ncell, start, order, xs, rs, out, base):
+    """3D case of :func:`_scan_2d` (3x3 runs of three cells)."""
+    c = cid[i]
+    n2 = ncell[2]
+    q2 = c % n2
+    c //= n2
+    q1 = c % ncell[1]
+    q0 = c // ncell[1]
+    lo2 = max(q2 - 1, 0)
+    hi2 = min(q2 + 1, n2 - 1) + 1
+    xi0 = x[i, 0]
+    xi1 = x[i, 1]
+    xi2 = x[i, 2]
+    ri = r[i] + skin
+    cnt = 0
+    for c0 in range(max(q0 - 1, 0), min(q0 + 1, ncell[0] - 1) + 1):
+        for c1 in range(max(q1 - 1, 0), min(q1 + 1, ncell[1] - 1) + 1):
+            cc = (c0 * ncell[1] + c1) * n2
+            for q in range(np.uint64(start[cc + lo2]), np.uint64(start[cc + hi2])):
+                j = order[q]
+                d0 = xs[q, 0] - xi0
+                d1 = xs[q, 1] - xi1
+                d2 = xs[q, 2] - xi2
+                cut = ri + rs[q]
+                out[np.uint64(base + cnt)] = j
+                cnt += 1 if (j > i) & (d0 * d0 + d1 * d1 + d2 * d2 < cut * cut) else 0
+    _sort_run(out, base, cnt)
+    return cnt
+
+
+@njit(cache=True)
+def _capacity(i, dim, cid, ncell, start):
+    """Particles in the 3^dim cells around particle ``i``: a bound on its neighbour count."""
+    c = cid[i]
+    n2 = ncell[2] if dim == 3 else 1
+    q2 = c % n2
+    c //= n2
+    q1 = c % ncell[1]
+    q0 = c // ncell[1]
+    cap = 0
+    for c0 in range(max(q0 - 1, 0), min(q0 + 1, ncell[0] - 1) + 1):
+        for c1 in range(max(q1 - 1, 0), min(q1 + 1, ncell[1] - 1) + 1):
+            cc = (c0 * ncell[1] + c1) * n2
+            cap += start[cc + min(q2 + 1, n2 - 1) + 1] - start[cc + max(q2 - 1, 0)]
+    return cap
+
+
+@njit(cache=True, parallel=True)
+def _cell_pairs(dim, x, r, skin, lo, inv, ncell):
+    """Sorted pairs (i<j) within ``r_i + r_j + skin`` by a cell list (cells >= the cutoff).
+
+    One distance pass: each particle writes its sorted neighbours into a slot sized by the
+    occupancy of its 3^dim cells, and the slots are then packed.
+    """
+    n = x.shape[0]
+    cid, start, order = _bin(dim, x, lo, inv, ncell)
+    slot = np.zeros(n + 1, np.int64)
     for i in prange(n):
-        counts[i] = _scan(i, dim, x, r, skin, cid, ncell, start, order, dummy, 0, False)
+        slot[i + 1] = _capacity(i, dim, cid, ncell, start)
+    for p in range(n):
+        slot[p + 1] += slot[p]
+    xs = np.empty((n, dim))
+    rs = np.empty(n)
+    for q in prange(n):
+        p = order[q]
+        for a in range(dim):
+            xs[q, a] = x[p, a]
+        rs[q] = r[p]
+    buf = np.empty(slot[n], np.int64)
+    counts = np.empty(n, np.int64)
+    if dim == 2:
+        for i in prange(n):
+            counts[i] = _scan_2d(i, x, r, skin, cid, ncell, start, order, xs, rs, buf, slot[i])
+    else:
+        for i in prange(n):
+            counts[i] = _scan_3d(i, x, r, skin, cid, ncell, start, order, xs, rs, buf, slot[i])
     offs = np.zeros(n + 1, np.int64)
     for p in range(n):
         offs[p + 1] = offs[p] + counts[p]
     out_j = np.empty(offs[n], np.int64)
-    for i in prange(n):
-        _scan(i, dim, x, r, skin, cid, ncell, start, order, out_j, offs[i], True)
     out_i = np.empty(offs[n], np.int64)
-    for p in range(n):
-        out_i[offs[p]:offs[p + 1]] = p
+    for i in prange(n):
+        b = slot[i]
+        o = offs[i]
+        for k in range(counts[i]):
+            out_j[o + k] = buf[b + k]
+            out_i[o + k] = i
     return out_i, out_j
 
 
@@ -165,8 +259,8 @@ def build_pairs(x: np.ndarray, r: np.ndarray, skin: float, method: str) -> tuple
         # query_pairs gives i < j; one argsort of the unique key i*n + j is the (i, j) order
         order = np.argsort(pi * n + pj)
         return np.ascontiguousarray(pi[order]), np.ascontiguousarray(pj[order])
-    lo = x.min(axis=0)
-    span = np.maximum(x.max(axis=0) - lo, cut)
+    lo, hi = _bounds(x)
+    span = np.maximum(hi - lo, cut)
     ncell = np.maximum(np.floor(span / cut).astype(np.int64), 1)
     # keep the cell count bounded for very sparse clouds
     while np.prod(ncell.astype(float)) > 8.0 * n + 64:
@@ -190,8 +284,14 @@ def csr(n: int, pi: np.ndarray, pj: np.ndarray) -> tuple[np.ndarray, np.ndarray,
 
 
 def merge_history(old_i, old_j, old_s, new_i, new_j) -> np.ndarray:
-    """Shear array for the new pair list, carrying over the old pairs' springs."""
-    new_s = np.zeros((len(new_i), old_s.shape[1]))
+    """Shear array (M_new, dim) for the new pair list, carrying over the old pairs' springs
+    (``old_s``: (M_old, dim), a transposed view allowed)."""
+    return merge_history_rows(old_i, old_j, old_s.T, new_i, new_j).T
+
+
+def merge_history_rows(old_i, old_j, old_sh, new_i, new_j) -> np.ndarray:
+    """As :func:`merge_history` with the springs stored one row per component: (dim, M)."""
+    new_sh = np.zeros((old_sh.shape[0], len(new_i)))
     if len(old_i) and len(new_i):
-        _merge_history(old_i, old_j, old_s, new_i, new_j, new_s)
-    return new_s
+        _merge_history(old_i, old_j, old_sh.T, new_i, new_j, new_sh.T)
+    return new_sh

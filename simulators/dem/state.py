@@ -22,7 +22,7 @@ from ..contacts import ContactList
 from ..errors import BlowUpError, SetupError
 from ..packing import Material, Packing
 from . import _kernels as K
-from ._neighbours import build_pairs, csr, merge_history, wall_candidates
+from ._neighbours import build_pairs, csr, merge_history_rows, wall_candidates
 
 log = logging.getLogger(__name__)
 
@@ -54,8 +54,14 @@ class DEMState:
         Half-step spins, rad/s.
     box : ndarray, shape (dim, 2)
         Wall positions, m.
-    pi, pj, shear : ndarray, shape (M,), (M,), (M, dim)
-        Verlet pairs (sorted, ``i < j``) and their tangential spring forces on ``j``, N.
+    pi, pj : ndarray, shape (M,)
+        Verlet pairs (sorted, ``i < j``).
+    sh : ndarray, shape (dim, M)
+        Their tangential spring forces on ``j``, N, one row per component (rows keep the
+        vectorised contact loop on contiguous memory; :attr:`shear` is the (M, dim) view).
+    po : ndarray, shape (layout(dim)[1], M)
+        Per-pair output of the last force evaluation (:func:`._kernels.layout`): force on ``j``,
+        torques on ``i`` and ``j``, normal force.
     """
 
     def __init__(self, positions, radii, box, material: Material, opts: dict, *, velocities=None,
@@ -97,12 +103,12 @@ class DEMState:
         self.skin = float(opts["skin"]) * float(self.r.mean())
         self.pi = np.zeros(0, np.int64)
         self.pj = np.zeros(0, np.int64)
-        self.shear = np.zeros((0, self.dim))
+        self.sh = np.zeros((self.dim, 0))
         self.set_material(material)
         self.rebuild()
         if history is not None:
             hi, hj, hs = history
-            self.shear = merge_history(hi, hj, hs, self.pi, self.pj)
+            self.sh = merge_history_rows(hi, hj, hs.T, self.pi, self.pj)
         self.refresh_forces()
 
     # ------------------------------------------------------------------ set-up
@@ -144,20 +150,33 @@ class DEMState:
 
     def _rebuild(self) -> None:
         ni, nj = build_pairs(self.x, self.r, self.skin, self.opts["neighbour"])
-        self.shear = merge_history(self.pi, self.pj, self.shear, ni, nj)
+        self.sh = merge_history_rows(self.pi, self.pj, self.sh, ni, nj)
         self.pi, self.pj = ni, nj
         m = len(ni)
-        nrot = self.w.shape[1]
-        self.fpair = np.zeros((m, self.dim))
-        self.tpi = np.zeros((m, nrot))
-        self.tpj = np.zeros((m, nrot))
-        self.fnp = np.zeros(m)
+        ng, npo = K.layout(self.dim)
+        self.g = np.zeros((ng, m))
+        self.po = np.zeros((npo, m))
         self.istart, self.jstart, self.jidx = csr(self.n, ni, nj)
         self.wcand = wall_candidates(self.x, self.r, self.box, self.skin)
         self.fw[:] = 0.0
         self.x_ref = self.x.copy()
         self.box_ref = self.box.copy()
         self.rebuilds += 1
+
+    @property
+    def shear(self) -> np.ndarray:
+        """Tangential spring force on ``j`` of every pair, N, shape (M, dim) (a view)."""
+        return self.sh.T
+
+    @property
+    def fpair(self) -> np.ndarray:
+        """Contact force on ``j`` of every pair at the last evaluation, N, shape (M, dim) (a view)."""
+        return self.po[:self.dim].T
+
+    @property
+    def fnp(self) -> np.ndarray:
+        """Normal force magnitude of every pair at the last evaluation, N, shape (M,) (a view)."""
+        return self.po[K.fn_row(self.dim)]
 
     # ------------------------------------------------------------------ running
     def run(self, nsteps: int) -> None:
@@ -176,8 +195,7 @@ class DEMState:
     def _run(self, left: int) -> None:
         while left > 0:
             done = K._run(left, self.dim, self.dt, self.x, self.v, self.w, self.r, self.minv, self.iinv,
-                          self.fext, self.pi, self.pj, self.shear, self.fpair, self.tpi, self.tpj,
-                          self.fnp, self.istart, self.jstart, self.jidx, self.wcand, self.fw, self.box, self.box_ref,
+                          self.fext, self.pi, self.pj, self.g, self.sh, self.po, self.istart, self.jstart, self.jidx, self.wcand, self.fw, self.box, self.box_ref,
                           self.x_ref, self.wall_mode, self.wall_target, self.wall_vel, self.kn, self.ks,
                           self.mu, self.kw, self.damping, float(self.opts["servo_gain"]), self.vmax,
                           0.5 * self.skin, self.vlim, self.fnet, self.wforce, self.wcount, self.area,
@@ -213,8 +231,8 @@ class DEMState:
     def refresh_forces(self) -> None:
         """Evaluate contact and wall forces at the current positions without moving anything."""
         with _nthreads(self.threads):
-            K._pair_forces(self.dim, 0.0, self.x, self.v, self.w, self.r, self.pi, self.pj, self.shear,
-                           self.fpair, self.tpi, self.tpj, self.fnp, self.kn, self.ks, self.mu)
+            K._pair_forces(self.dim, 0.0, self.x, self.v, self.w, self.r, self.pi, self.pj, self.g,
+                           self.sh, self.po, self.kn, self.ks, self.mu)
         K._wall_forces(self.dim, self.x, self.r, self.box, self.wcand, self.fw, self.kw, self.wforce,
                        self.wcount)
         self.box_at_force[:] = self.box
@@ -236,7 +254,7 @@ class DEMState:
 
     def balance(self) -> tuple[float, float]:
         """(unbalanced-force ratio, kinetic energy J) at the last step."""
-        fnet, fc, ke = K._balance(self.dim, self.fnet, self.fnp, self.fpair, self.v, self.w, self.mass,
+        fnet, fc, ke = K._balance(self.dim, self.fnet, self.po, self.v, self.w, self.mass,
                                   self.inertia)
         return (fnet / fc if fc > 0 else (0.0 if fnet == 0 else math.inf)), ke
 
