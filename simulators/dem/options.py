@@ -12,7 +12,9 @@ option                 default    meaning
 ``neighbour``          "cells"    Verlet list builder: numba ``"cells"`` or scipy ``"kdtree"`` (the cell
                                   list measured 2.5-4x faster at 2k-32k particles, 2D and
                                   3D; both give the same list)
-``skin``               0.2        Verlet skin as a fraction of the mean radius
+``skin``               0.1        Verlet skin as a fraction of the mean radius (speed only: the
+                                  results are bitwise the same for any skin; 0.1 measured
+                                  fastest of 0.1-0.3 in 3D, all equal in 2D)
 ``threads``            None       numba threads (None: 1 below 4000 particles, else numba's
                                   default); results are bitwise the same for any count
 ``servo_gain``         0.5        fraction of a wall's force error closed per step (PFC's alpha)
@@ -46,7 +48,7 @@ DEFAULTS: dict[str, Any] = {
     "dt": None,
     "mass_scale": 1.0,
     "neighbour": "cells",
-    "skin": 0.2,
+    "skin": 0.1,
     "threads": None,
     "servo_gain": 0.5,
     "servo_vmax": 0.01,
