@@ -10,14 +10,23 @@ Cases
   0.1, 1 MPa, Kn = 1e8, Ks = 5e7: generate, compact, both tests).
 * ``memory``: peak RSS of this process and the engine's bytes per particle, with the estimate for
   a 1e6-sphere packing.
+* ``--neigh-large N``: instead, both Verlet builders on lattice clouds of N particles
+  (default 128k; 2D triangular, 3D FCC, nearest neighbours at 2 r_mean, radii 0.9-1.1 r_mean),
+  checking that they give the same list.
+* ``--memory N``: instead, a real run of N spheres (default 1e6): an FCC lattice cloud as
+  for ``--neigh-large`` (about half of the lattice pairs touch, so the pair arrays are at least
+  those of a jammed packing), between fixed walls; the
+  state is built (Verlet list included) and advanced 50 steps on 2 threads. Prints the peak RSS
+  of the process (numba and LLVM included), the engine's bytes per particle and the step time.
 
 * ``--case1-table``: instead, E and nu of paper case 1 at Kn = 1e8, Ks/Kn = 0.1, 0.5, 1.0 (one
   packing compacted at Ks = 5e7, retested), in every 2D convention with nu_direct, beside the
   simplified kinematic (Eqs. 22-23, derived), static and generalised kinematic (this packing's
   contact list) predictions of :mod:`homog`.
 
-Usage: ``nice -n 10 python benchmarks/bench_dem.py [--quick | --case1-table]`` (``--quick``:
-N = 2k, 8k only).
+Usage: ``nice -n 10 python benchmarks/bench_dem.py [--quick | --case1-table | --memory [N]]``
+(``--quick``: N = 2k, 8k only). Step times are the best of three runs of the same length (the
+machine is shared; the median is printed beside it).
 """
 
 from __future__ import annotations
@@ -50,17 +59,78 @@ def state_bytes(st: DEMState) -> int:
     return sum(a.nbytes for a in vars(st).values() if isinstance(a, np.ndarray))
 
 
-def bench_step(p, threads: int, target_work: float = 2e7) -> tuple[float, DEMState]:
+def bench_step(p, threads: int, target_work: float = 1e7, reps: int = 3):
+    """(best, median ns per particle-step, state, rebuilds per run, steps per run)."""
     st = DEMState.from_packing(p, p.material.replace(friction=1.0), resolve({"threads": threads}))
     st.wall_mode[:] = 2
     st.wall_target[:] = p.stress
     st.run(50)
     steps = max(int(target_work / p.n), 200)
     r0 = st.rebuilds
+    times = []
+    for _ in range(reps):
+        t = time.perf_counter()
+        st.run(steps)
+        times.append((time.perf_counter() - t) / steps / p.n * 1e9)
+    return min(times), float(np.median(times)), st, (st.rebuilds - r0) / reps, steps
+
+
+def lattice_cloud(dim: int, n: int, r_mean: float = 0.25, seed: int = 1):
+    """About ``n`` particles on a close-packed lattice (2D triangular, 3D FCC) with nearest
+    neighbours at ``2 r_mean`` and radii uniform in [0.9, 1.1] r_mean: (x, r, box)."""
+    if dim == 2:
+        m = max(int(round(np.sqrt(n))), 1)
+        i, j = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")
+        x = np.stack([2 * r_mean * (i + 0.5 * (j % 2)), 2 * r_mean * np.sqrt(3) / 2 * j], -1).reshape(-1, 2)
+    else:
+        m = max(int(round((n / 4) ** (1 / 3))), 1)
+        a = 2.0 * r_mean * np.sqrt(2.0)  # FCC cube side: nearest neighbours at 2 r_mean
+        base = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
+        cells = np.stack(np.meshgrid(np.arange(m), np.arange(m), np.arange(m), indexing="ij"), -1).reshape(-1, 1, 3)
+        x = ((cells + base) * a).reshape(-1, 3)
+    r = np.random.default_rng(seed).uniform(0.9 * r_mean, 1.1 * r_mean, len(x))
+    box = np.stack([x.min(axis=0) - r_mean, x.max(axis=0) + r_mean], axis=1)
+    return np.ascontiguousarray(x), r, box
+
+
+def neigh_large(n: int) -> None:
+    """Verlet builds by both builders on N-particle lattice clouds (2D and 3D)."""
+    for dim in (2, 3):
+        x, r, _ = lattice_cloud(dim, n)
+        skin = 0.1 * float(r.mean())
+        ref = None
+        figs = []
+        for method in ("cells", "kdtree"):
+            pairs = build_pairs(x, r, skin, method)
+            if ref is None:
+                ref = pairs
+            same = np.array_equal(ref[0], pairs[0]) and np.array_equal(ref[1], pairs[1])
+            t = time.perf_counter()
+            for _ in range(3):
+                build_pairs(x, r, skin, method)
+            figs.append(f"{method} {(time.perf_counter() - t) / 3 * 1e3:7.1f} ms" + ("" if same else " (DIFFERENT LIST)"))
+        print(f"neigh  dim {dim} N {len(x):6d} (lattice cloud, {numba.get_num_threads()} threads): " + ", ".join(figs)
+              + f" per build, {len(ref[0]) / len(x):.2f} pairs/particle")
+
+
+def memory_case(n: int) -> None:
+    """Peak memory of a real N-sphere state (see the module docstring)."""
+    t = time.perf_counter()
+    x, r, box = lattice_cloud(3, n)
+    n = len(x)
+    st = DEMState(x, r, box, Material(kn=1e8, ks=5e7, friction=1.0), resolve({"threads": 2}))
+    built = time.perf_counter() - t
+    steps = 50
     t = time.perf_counter()
     st.run(steps)
-    dt = time.perf_counter() - t
-    return dt / steps / p.n * 1e9, st, st.rebuilds - r0, steps
+    ns_ps = (time.perf_counter() - t) / steps / n * 1e9
+    st.refresh_forces()
+    touching = int(np.count_nonzero(st.fnp > 0))
+    print(f"memory 3D N {n}: peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GiB "
+          f"(process, numba and LLVM included); engine state {state_bytes(st) / n:.0f} B/particle; "
+          f"{len(st.pi) / n:.2f} Verlet pairs and {touching / n:.2f} touching pairs per particle; state "
+          f"built in {built:.1f} s; {steps} steps at {ns_ps:.0f} ns per particle-step (2 threads, "
+          f"{st.rebuilds} list builds)")
 
 
 def bench_neigh(p, method: str) -> float:
@@ -117,7 +187,17 @@ def main() -> None:
     ap.add_argument("--case1-table", action="store_true")
     ap.add_argument("--sizes", help="comma-separated N to run instead (smoke runs)")
     ap.add_argument("--no-case1", action="store_true", help="skip the case-1 evaluation")
+    ap.add_argument("--memory", nargs="?", const=1_000_000, type=int, metavar="N",
+                    help="instead, peak memory of a real N-sphere state (default 1e6)")
+    ap.add_argument("--neigh-large", nargs="?", const=128_000, type=int, metavar="N",
+                    help="instead, both Verlet builders on N-particle lattice clouds (default 128k)")
     args = ap.parse_args()
+    if args.memory:
+        memory_case(args.memory)
+        return
+    if args.neigh_large:
+        neigh_large(args.neigh_large)
+        return
     if args.case1_table:
         case1_table(int(args.sizes) if args.sizes else 1833)
         return
@@ -134,11 +214,11 @@ def main() -> None:
             tp = time.perf_counter() - t
             figs = []
             for th in (1, 2):
-                ns_ps, st, rb, steps = bench_step(p, th)
-                figs.append(f"{th} thread{'s' if th > 1 else ''} {ns_ps:6.1f} ns")
+                best, med, st, rb, steps = bench_step(p, th)
+                figs.append(f"{th} thread{'s' if th > 1 else ''} {best:6.1f} ns (median {med:.1f})")
             pairs = len(st.pi) / n
             print(f"step   dim {dim} N {n:6d}: " + ", ".join(figs) + f" per particle-step "
-                  f"({steps} steps, {rb} rebuilds, {pairs:.2f} Verlet pairs/particle, porosity "
+                  f"(3 x {steps} steps, {rb:.0f} rebuilds each, {pairs:.2f} Verlet pairs/particle, porosity "
                   f"{p.porosity:.3f}, packing made in {tp:.1f} s)")
             cl, kd = bench_neigh(p, "cells"), bench_neigh(p, "kdtree")
             print(f"neigh  dim {dim} N {n:6d}: cells {cl:7.2f} ms, kdtree {kd:7.2f} ms per build")

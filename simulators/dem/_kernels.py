@@ -29,6 +29,13 @@ list ``jstart, jidx`` for the ``j`` role), so no two threads write the same memo
 summation order is fixed:
 results are bitwise identical for any thread count. Wall forces are summed serially.
 
+Speed: the pairs are processed in chunks of ``CHUNK``: their inputs are first gathered into rows
+(``g``, structure of arrays), then the contact law runs as a branch-free loop (selects give
+bitwise the values of the branches), which LLVM vectorises in 2D (AVX2: four pairs per
+instruction). The 3D loop has more memory streams than LLVM's vectoriser accepts and runs scalar
+(splitting it into vectorisable loops was measured slower). The Coulomb cap, needed by few
+pairs, is applied afterwards to the chunks that have a sliding pair.
+
 Rotations: ``w`` has shape (N, 1) in 2D (spin about z) and (N, 3) in 3D; every kernel takes
 ``dim`` at run time, so one compiled version serves both dimensions. The two hot loops (pair
 forces, gather + integration) dispatch to a 2D and a 3D loop without run-time ``dim`` branches,
