@@ -37,3 +37,27 @@ def test_history_merge_and_csr():
     assert jidx[jstart[4]:jstart[5]].tolist() == [0, 3]
     assert (istart[0], istart[1]) == (0, 1) and istart[4] == istart[5] == 4
     assert jstart[1] - jstart[0] == 0
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("case", ["one_cell", "line", "polydisperse", "two"])
+def test_cell_list_edge_cases_equal_brute_force(dim, case):
+    """Clouds that stress the cell list's binning and its per-particle slots: everything in one
+    cell, a zero-width axis, radii spanning 20x (cells sized by the largest), two particles."""
+    rng = np.random.default_rng(7)
+    if case == "one_cell":
+        x = rng.uniform(0, 0.05, (60, dim))
+        r = np.full(60, 0.04)
+    elif case == "line":
+        x = np.zeros((80, dim))
+        x[:, 0] = np.sort(rng.uniform(0, 4.0, 80))
+        r = rng.uniform(0.02, 0.06, 80)
+    elif case == "polydisperse":
+        x = rng.uniform(0, 2.0, (400, dim))
+        r = np.where(rng.random(400) < 0.05, 0.4, 0.02)
+    else:
+        x = np.zeros((2, dim))
+        x[1, 0] = 0.1
+        r = np.array([0.05, 0.06])
+    i, j = build_pairs(x, r, 0.01, "cells")
+    assert np.array_equal(np.stack([i, j], 1), brute(x, r, 0.01))
