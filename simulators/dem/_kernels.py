@@ -91,9 +91,13 @@ def _pair_forces(dim, dt, x, v, w, r, pi, pj, g, sh, po, kn, ks, mu):
         _pair_forces_3d(dt, x, v, w, r, pi, pj, g, sh, po, kn, ks, mu)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def _pair_forces_2d(dt, x, v, w, r, pi, pj, g, sh, po, kn, ks, mu):
-    """2D: per chunk of pairs, gather (indirect loads) then the vectorised contact law."""
+    """2D: per chunk of pairs, gather (indirect loads) then the vectorised contact law.
+
+    ``error_model="numpy"`` here too: the inlined law takes its caller's error model, and a
+    discarded lane may divide 0 by 0.
+    """
     m = pi.shape[0]
     nch = (m + CHUNK - 1) // CHUNK
     for c in prange(nch):
@@ -104,7 +108,7 @@ def _pair_forces_2d(dt, x, v, w, r, pi, pj, g, sh, po, kn, ks, mu):
             _slide_2d(g, sh, po, mu, k0, k1)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def _pair_forces_3d(dt, x, v, w, r, pi, pj, g, sh, po, kn, ks, mu):
     """3D case of :func:`_pair_forces_2d`."""
     m = pi.shape[0]
