@@ -38,6 +38,28 @@ def fit_slope(x: np.ndarray, y: np.ndarray) -> float:
     return float(np.dot(xm, y - y.mean()) / den) if den > 0 else float("nan")
 
 
+@dataclass(frozen=True)
+class Curves:
+    """Samples of one dynamic test, compression positive: loading, then unloading if run.
+
+    Attributes
+    ----------
+    axial_strain, axial_stress, lateral_strain, lateral_stress : ndarray, shape (T,)
+        -, Pa, -, Pa.
+    n_loading : int
+        Leading samples of the loading branch.
+    steps : int
+        Time steps taken.
+    """
+
+    axial_strain: np.ndarray
+    axial_stress: np.ndarray
+    lateral_strain: np.ndarray
+    lateral_stress: np.ndarray
+    n_loading: int
+    steps: int
+
+
 def branch_slopes(axial_strain: np.ndarray, axial_stress: np.ndarray, lateral_strain: np.ndarray,
                   n_loading: int, unload: bool) -> tuple[float, float, float | None, bool | None]:
     """The figures every dynamic engine reads off a recorded curve, by one definition.

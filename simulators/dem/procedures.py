@@ -16,11 +16,11 @@ walls / current face area; strains from wall distances, compression positive.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import ConvergenceError
+from ..results import Curves
 from ..spec import ProgressFn
 from . import _kernels as K
 from .state import DEMState
@@ -116,19 +116,6 @@ def ramp_stiffness(state: DEMState, target, stress: float, ramp_time: float, sta
     return nchunks * chunk
 
 
-@dataclass(frozen=True)
-class Curves:
-    """Sampled test curves (compression positive), shape (T,) each."""
-
-    axial_strain: np.ndarray
-    axial_stress: np.ndarray
-    lateral_strain: np.ndarray
-    lateral_stress: np.ndarray
-    n_loading: int
-    steps: int
-    strain_rate: float
-
-
 def default_strain_rate(state: DEMState, strain: float, load_time: float) -> float:
     """Quasi-static default: load over ``load_time * (L / 2 r_mean)`` contact times, 1/s."""
     a = state.dim - 1
@@ -189,4 +176,4 @@ def load(state: DEMState, test: str, stress: float, strain: float, rate: float, 
             progress(f"{test} test", steps, total)
     arr = np.array(rec)
     return Curves(axial_strain=arr[:, 0], axial_stress=arr[:, 1], lateral_strain=arr[:, 2],
-                  lateral_stress=arr[:, 3], n_loading=n_loading, steps=steps, strain_rate=rate)
+                  lateral_stress=arr[:, 3], n_loading=n_loading, steps=steps)

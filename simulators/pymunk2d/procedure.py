@@ -14,11 +14,11 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import BlowUpError, ConvergenceError
+from ..results import Curves
 from ..spec import ProgressFn
 from .servo import face_lengths, servo_step, wall_stresses, wall_velocity
 from .world import World
@@ -76,28 +76,6 @@ def servo_to_stress(world: World, stress: float, stress_tol: float, unbalanced_t
         f"{stage}: walls did not reach {stress:g} Pa within max_steps = {max_steps} steps (wall stresses "
         f"{', '.join(f'{v:.4g}' for v in s)} Pa, unbalanced ratio {unb:.3g}; "
         f"tolerances {stress_tol:g} and {unbalanced_tol:g}); {hint}")
-
-
-@dataclass(frozen=True)
-class Curves:
-    """Samples of one test (loading, then unloading if run).
-
-    Attributes
-    ----------
-    axial_strain, axial_stress, lateral_strain, lateral_stress : ndarray, shape (T,)
-        -, Pa, -, Pa.
-    n_loading : int
-        Leading samples of the loading branch.
-    steps : int
-        Steps taken.
-    """
-
-    axial_strain: np.ndarray
-    axial_stress: np.ndarray
-    lateral_strain: np.ndarray
-    lateral_stress: np.ndarray
-    n_loading: int
-    steps: int
 
 
 def load(world: World, test: str, strain: float, rate: float, stress: float, unload: bool,
