@@ -28,6 +28,13 @@ def _xyz(a: np.ndarray) -> np.ndarray:
     return np.column_stack([a, np.zeros(len(a))])
 
 
+def _header(f, title: str, x: np.ndarray) -> None:
+    """Legacy VTK POLYDATA header and the points ``x`` (N, 3)."""
+    f.write(f"# vtk DataFile Version 3.0\nstiffcal packing {title}\nASCII\nDATASET POLYDATA\n")
+    f.write(f"POINTS {len(x)} double\n")
+    np.savetxt(f, x, fmt="%.10g")
+
+
 def write_vtk(packing: Packing, stem: str | os.PathLike) -> tuple[str, str]:
     """Write ``<stem>_particles.vtk`` and ``<stem>_contacts.vtk``; return their paths."""
     stem = os.fspath(stem)
@@ -37,9 +44,7 @@ def write_vtk(packing: Packing, stem: str | os.PathLike) -> tuple[str, str]:
     x = _xyz(packing.positions)
     n = packing.n
     with open(p_path, "w") as f:
-        f.write("# vtk DataFile Version 3.0\nstiffcal packing particles\nASCII\nDATASET POLYDATA\n")
-        f.write(f"POINTS {n} double\n")
-        np.savetxt(f, x, fmt="%.10g")
+        _header(f, "particles", x)
         f.write(f"VERTICES {n} {2 * n}\n")
         np.savetxt(f, np.column_stack([np.ones(n, int), np.arange(n)]), fmt="%d")
         f.write(f"POINT_DATA {n}\nSCALARS radius double 1\nLOOKUP_TABLE default\n")
@@ -49,9 +54,7 @@ def write_vtk(packing: Packing, stem: str | os.PathLike) -> tuple[str, str]:
     c = contacts_from_geometry(packing)
     m = c.n
     with open(c_path, "w") as f:
-        f.write("# vtk DataFile Version 3.0\nstiffcal packing contact forces\nASCII\nDATASET POLYDATA\n")
-        f.write(f"POINTS {n} double\n")
-        np.savetxt(f, x, fmt="%.10g")
+        _header(f, "contact forces", x)
         f.write(f"LINES {m} {3 * m}\n")
         if m:
             np.savetxt(f, np.column_stack([np.full(m, 2), c.i, c.j]), fmt="%d")
