@@ -47,6 +47,11 @@ def _stiffness_opts(q) -> None:
     q.add_argument("--no-linear", action="store_true", help="skip the exact linear engine column")
 
 
+def _radius_opts(q) -> None:
+    q.add_argument("--radius2", type=float, default=DEFAULTS["radius2"], help="disc radius, m (default 0.1)")
+    q.add_argument("--radius3", type=float, default=DEFAULTS["radius3"], help="sphere radius, m (default 0.25)")
+
+
 def register(sub) -> None:
     p = sub.add_parser("study", help="parameter studies of the paper (Section 3-4)")
     ss = p.add_subparsers(dest="study", metavar="STUDY")
@@ -63,8 +68,7 @@ def register(sub) -> None:
     _stiffness_opts(q)
     q.add_argument("--frictions", default=None, help=f"initial frictions (default {FRICTIONS})")
     q.add_argument("--ratio", type=float, default=0.5, help="Ks/Kn of the tests (default 0.5)")
-    q.add_argument("--radius2", type=float, default=DEFAULTS["radius2"], help="disc radius, m (default 0.1)")
-    q.add_argument("--radius3", type=float, default=DEFAULTS["radius3"], help="sphere radius, m (default 0.25)")
+    _radius_opts(q)
     q.add_argument("-o", "--out", default="runs/study-porosity", help="output directory")
     q.set_defaults(func=_run("porosity"))
 
@@ -76,8 +80,7 @@ def register(sub) -> None:
     _stiffness_opts(q)
     q.add_argument("--ratios", default=None, help=f"Ks/Kn values (default {RATIOS})")
     q.add_argument("--friction", type=float, default=0.1, help="initial friction of the packings (default 0.1)")
-    q.add_argument("--radius2", type=float, default=DEFAULTS["radius2"], help="disc radius, m (default 0.1)")
-    q.add_argument("--radius3", type=float, default=DEFAULTS["radius3"], help="sphere radius, m (default 0.25)")
+    _radius_opts(q)
     q.add_argument("-o", "--out", default="runs/study-ratio", help="output directory")
     q.set_defaults(func=_run("ratio"))
 
