@@ -15,6 +15,13 @@ For a pair ``i < j`` with branch ``d = x_j - x_i``, normal ``n = d/|d|`` and ove
 * force on ``j``: ``Fn n + Fs``; on ``i`` the opposite; torques ``-a_i n x Fs`` on ``i`` and
   ``-a_j n x Fs`` on ``j``.
 
+In 2D the tangent plane is the line of ``t = (-n_y, n_x)``, so the spring is stored as the
+scalar ``s`` with ``Fs = s t``: the rotation with the contact plane is then exact by
+construction (no projection, no rescaling), the increment is ``s <- s - Ks (v_c . t) dt``, the
+cap a clamp ``|s| <= mu Fn``, and the torques are ``-a_i s`` and ``-a_j s``. This is the same law
+as the projected vector (they differ only if the contact turned by more than 90 degrees in one
+step) at a third of the arithmetic: no square root or division besides ``|d|``.
+
 Walls are rigid, frictionless and axis-aligned: a particle overlapping wall ``w = 2a + s`` by
 ``r - (x_a - lo_a)`` (``s = 0``) or ``r - (hi_a - x_a)`` (``s = 1``) feels ``Kw * overlap``
 along the inward normal.
@@ -30,11 +37,12 @@ summation order is fixed:
 results are bitwise identical for any thread count. Wall forces are summed serially.
 
 Speed: the pairs are processed in chunks of ``CHUNK``: their inputs are first gathered into rows
-(``g``, structure of arrays), then the contact law runs as a branch-free loop (selects give
-bitwise the values of the branches), which LLVM vectorises in 2D (AVX2: four pairs per
-instruction). The 3D loop has more memory streams than LLVM's vectoriser accepts and runs scalar
-(splitting it into vectorisable loops was measured slower). The Coulomb cap, needed by few
-pairs, is applied afterwards to the chunks that have a sliding pair.
+(``g``, structure of arrays; the two radii rows are written once per list build), then the
+contact law runs as a branch-free loop (selects in place of the branches), which LLVM vectorises
+(AVX2: four pairs per instruction; inside a ``prange`` body numba marks the arrays ``noalias``,
+so no run-time overlap checks are needed). The 3D Coulomb cap (a square root and a division per
+pair, needed by few) is applied afterwards to the chunks that have a sliding pair; the 2D cap is
+a clamp, done in line.
 
 Rotations: ``w`` has shape (N, 1) in 2D (spin about z) and (N, 3) in 3D; every kernel takes
 ``dim`` at run time, so one compiled version serves both dimensions. The two hot loops (pair
@@ -63,36 +71,44 @@ WALL_SERVO = 2
 CHUNK = 256
 
 
-def layout(dim: int) -> tuple[int, int]:
-    """Rows of the per-pair gather buffer ``g`` and of the per-pair output ``po`` in ``dim``.
+def layout(dim: int) -> tuple[int, int, int]:
+    """Rows of the per-pair arrays in ``dim``: gather buffer ``g``, shear springs ``sh``, output ``po``.
 
-    ``g`` (2D): ``d0 d1 dv0 dv1 wi wj ri rj``; (3D): ``d0-2 dv0-2 wi0-2 wj0-2 ri rj``.
+    ``g`` (2D): ``d0 d1 dv0 dv1 wi wj ri rj``; (3D): ``d0-2 dv0-2 wi0-2 wj0-2 ri rj``; the last
+    two rows (radii) are written at each list build (:func:`fill_radii`), the others each step.
+    ``sh``: the scalar ``s`` of ``Fs = s t`` in 2D, the vector ``Fs`` in 3D.
     ``po``: forces on ``j`` (``dim`` rows), torques on ``i`` and on ``j`` (``nrot`` rows each),
     normal force magnitude (last row, :func:`fn_row`).
     """
-    return (8, 5) if dim == 2 else (14, 10)
+    return (8, 1, 5) if dim == 2 else (14, 3, 10)
+
+
+def fill_radii(g: np.ndarray, r: np.ndarray, pi: np.ndarray, pj: np.ndarray) -> None:
+    """Write the radii rows of the gather buffer ``g`` (constant between list builds)."""
+    g[-2] = r[pi]
+    g[-1] = r[pj]
 
 
 def fn_row(dim: int) -> int:
     """Row of ``po`` holding the normal force magnitude."""
-    return layout(dim)[1] - 1
+    return layout(dim)[2] - 1
 
 
 @njit(cache=True)
-def _pair_forces(dim, dt, x, v, w, r, pi, pj, g, sh, po, kn, ks, mu):
+def _pair_forces(dim, dt, x, v, w, pi, pj, g, sh, po, kn, ks, mu):
     """Contact forces of every Verlet pair (see the module docstring) into ``po``.
 
-    ``g`` is scratch of shape ``(layout(dim)[0], M)``; ``sh`` the shear springs, shape
-    ``(dim, M)``; ``po`` the output, shape ``(layout(dim)[1], M)``.
+    ``g`` is the gather buffer, ``sh`` the shear springs and ``po`` the output, each of shape
+    ``(rows, M)`` with the rows of :func:`layout`.
     """
     if dim == 2:
-        _pair_forces_2d(dt, x, v, w, r, pi, pj, g, sh, po, kn, ks, mu)
+        _pair_forces_2d(dt, x, v, w, pi, pj, g, sh, po, kn, ks, mu)
     else:
-        _pair_forces_3d(dt, x, v, w, r, pi, pj, g, sh, po, kn, ks, mu)
+        _pair_forces_3d(dt, x, v, w, pi, pj, g, sh, po, kn, ks, mu)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def _pair_forces_2d(dt, x, v, w, r, pi, pj, g, sh, po, kn, ks, mu):
+def _pair_forces_2d(dt, x, v, w, pi, pj, g, sh, po, kn, ks, mu):
     """2D: per chunk of pairs, gather (indirect loads) then the vectorised contact law.
 
     ``error_model="numpy"`` here too: the inlined law takes its caller's error model, and a
@@ -103,27 +119,26 @@ def _pair_forces_2d(dt, x, v, w, r, pi, pj, g, sh, po, kn, ks, mu):
     for c in prange(nch):
         k0 = c * CHUNK
         k1 = min(k0 + CHUNK, m)
-        _gather_2d(x, v, w, r, pi, pj, g, k0, k1)
-        if _contact_2d(dt, g, sh, po, kn, ks, mu, k0, k1) > 0:
-            _slide_2d(g, sh, po, mu, k0, k1)
+        _gather_2d(x, v, w, pi, pj, g, k0, k1)
+        _contact_2d(dt, g, sh[0], po, kn, ks, mu, k0, k1)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def _pair_forces_3d(dt, x, v, w, r, pi, pj, g, sh, po, kn, ks, mu):
+def _pair_forces_3d(dt, x, v, w, pi, pj, g, sh, po, kn, ks, mu):
     """3D case of :func:`_pair_forces_2d`."""
     m = pi.shape[0]
     nch = (m + CHUNK - 1) // CHUNK
     for c in prange(nch):
         k0 = c * CHUNK
         k1 = min(k0 + CHUNK, m)
-        _gather_3d(x, v, w, r, pi, pj, g, k0, k1)
+        _gather_3d(x, v, w, pi, pj, g, k0, k1)
         if _contact_3d(dt, g, sh, po, kn, ks, mu, k0, k1) > 0:
             _slide_3d(g, sh, po, mu, k0, k1)
 
 
 @njit(cache=True, inline="always")
-def _gather_2d(x, v, w, r, pi, pj, g, k0, k1):
-    """Copy what pairs ``k0:k1`` need from both particles into the rows of ``g``."""
+def _gather_2d(x, v, w, pi, pj, g, k0, k1):
+    """Copy what pairs ``k0:k1`` need from both particles into the rows of ``g`` (not the radii)."""
     # unsigned: numba then emits no negative-index wraparound branch, which blocks vectorisation
     for k in range(np.uint64(k0), np.uint64(k1)):
         # unsigned indices: numba then emits no negative-index wraparound code
@@ -135,12 +150,10 @@ def _gather_2d(x, v, w, r, pi, pj, g, k0, k1):
         g[3, k] = v[j, 1] - v[i, 1]
         g[4, k] = w[i, 0]
         g[5, k] = w[j, 0]
-        g[6, k] = r[i]
-        g[7, k] = r[j]
 
 
 @njit(cache=True, inline="always")
-def _gather_3d(x, v, w, r, pi, pj, g, k0, k1):
+def _gather_3d(x, v, w, pi, pj, g, k0, k1):
     """3D case of :func:`_gather_2d`."""
     # unsigned: numba then emits no negative-index wraparound branch, which blocks vectorisation
     for k in range(np.uint64(k0), np.uint64(k1)):
@@ -158,25 +171,19 @@ def _gather_3d(x, v, w, r, pi, pj, g, k0, k1):
         g[9, k] = w[j, 0]
         g[10, k] = w[j, 1]
         g[11, k] = w[j, 2]
-        g[12, k] = r[i]
-        g[13, k] = r[j]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _contact_2d(dt, g, sh, po, kn, ks, mu, k0, k1):
+def _contact_2d(dt, g, st, po, kn, ks, mu, k0, k1):
     """The 2D contact law on pairs ``k0:k1``: branch-free, so LLVM vectorises it (AVX2: 4 pairs).
 
-    Every quantity is computed for every pair and the branches of the law become selects, which
-    give bitwise the values of the branching form; a pair out of contact gets zero everywhere.
-    ``error_model="numpy"``: a 0/0 of a discarded lane is a NaN, not an exception.
-
-    The Coulomb cap (a square root and a division per pair, needed by few) is left to
-    :func:`_slide_2d`: this loop writes every contact as sticking and returns how many slide.
+    ``st`` holds the scalar shear springs (``Fs = s t``, ``t = (-n_y, n_x)``). Every quantity is
+    computed for every pair and the branches of the law become selects; a pair out of contact
+    gets zero everywhere. ``error_model="numpy"``: a 0/0 of a discarded lane is a NaN, not an
+    exception.
     """
     kdt = ks * dt
-    nslide = 0
     d0a, d1a, dv0a, dv1a, wia, wja, ria, rja = g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7]
-    s0a, s1a = sh[0], sh[1]
     f0a, f1a, tia, tja, fna = po[0], po[1], po[2], po[3], po[4]
     # unsigned: numba then emits no negative-index wraparound branch, which blocks vectorisation
     for k in range(np.uint64(k0), np.uint64(k1)):
@@ -188,80 +195,33 @@ def _contact_2d(dt, g, sh, po, kn, ks, mu, k0, k1):
         rs = ri + rj
         touch = dist2 < rs * rs
         dist = np.sqrt(dist2)
+        inv = 1.0 / dist
         ov = rs - dist
-        n0 = d0 / dist
-        n1 = d1 / dist
+        n0 = d0 * inv
+        n1 = d1 * inv
         ai = ri - 0.5 * ov
         aj = rj - 0.5 * ov
-        # relative contact velocity v_c = v_j - v_i - (aj wj + ai wi) x n
-        om = aj * wja[k] + ai * wia[k]
-        vc0 = dv0a[k] + om * n1
-        vc1 = dv1a[k] - om * n0
-        vn = vc0 * n0 + vc1 * n1
-        vt0 = vc0 - vn * n0
-        vt1 = vc1 - vn * n1
-        # rotate the stored shear force into the current tangent plane, keeping its magnitude
-        s0 = s0a[k]
-        s1 = s1a[k]
-        old2 = s0 * s0 + s1 * s1
-        sn = s0 * n0 + s1 * n1
-        t0 = s0 - sn * n0
-        t1 = s1 - sn * n1
-        new2 = t0 * t0 + t1 * t1
-        f = np.sqrt(old2 / new2)
-        rot = (old2 > 0.0) & (new2 > 0.0)
-        s0 = t0 * f if rot else s0
-        s1 = t1 * f if rot else s1
-        s0 -= kdt * vt0
-        s1 -= kdt * vt1
+        # tangential relative velocity of the contact points, v_c . t, with
+        # v_c = v_j - v_i - (aj wj + ai wi) z x n  and  (z x n) . t = 1
+        vt = (dv1a[k] * n0 - dv0a[k] * n1) - (aj * wja[k] + ai * wia[k])
         fn = kn * ov
         lim = mu * fn
-        mag2 = s0 * s0 + s1 * s1
-        nslide += 1 if touch and mag2 > lim * lim else 0
-        cz = n0 * s1 - n1 * s0
-        s0a[k] = s0 if touch else 0.0
-        s1a[k] = s1 if touch else 0.0
-        f0a[k] = fn * n0 + s0 if touch else 0.0
-        f1a[k] = fn * n1 + s1 if touch else 0.0
-        tia[k] = -ai * cz if touch else 0.0
-        tja[k] = -aj * cz if touch else 0.0
+        s = min(max(st[k] - kdt * vt, -lim), lim)
+        st[k] = s if touch else 0.0
+        f0a[k] = fn * n0 - s * n1 if touch else 0.0
+        f1a[k] = fn * n1 + s * n0 if touch else 0.0
+        tia[k] = -ai * s if touch else 0.0
+        tja[k] = -aj * s if touch else 0.0
         fna[k] = fn if touch else 0.0
-    return nslide
-
-
-@njit(cache=True, inline="always")
-def _slide_2d(g, sh, po, mu, k0, k1):
-    """Coulomb cap of pairs ``k0:k1`` after :func:`_contact_2d`: a sliding pair's shear force is
-    scaled to ``mu Fn`` and its outputs rewritten (the geometry recomputed with the same
-    operations, so the values are bitwise those of a cap applied in line)."""
-    for k in range(np.uint64(k0), np.uint64(k1)):
-        fn = po[4, k]
-        lim = mu * fn
-        s0 = sh[0, k]
-        s1 = sh[1, k]
-        mag2 = s0 * s0 + s1 * s1
-        if mag2 > lim * lim:  # zero for pairs out of contact (their shear is zero)
-            d0 = g[0, k]
-            d1 = g[1, k]
-            dist = np.sqrt(d0 * d0 + d1 * d1)
-            ov = (g[6, k] + g[7, k]) - dist
-            n0 = d0 / dist
-            n1 = d1 / dist
-            cap = lim / np.sqrt(mag2)
-            s0 = s0 * cap
-            s1 = s1 * cap
-            cz = n0 * s1 - n1 * s0
-            sh[0, k] = s0
-            sh[1, k] = s1
-            po[0, k] = fn * n0 + s0
-            po[1, k] = fn * n1 + s1
-            po[2, k] = -(g[6, k] - 0.5 * ov) * cz
-            po[3, k] = -(g[7, k] - 0.5 * ov) * cz
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _contact_3d(dt, g, sh, po, kn, ks, mu, k0, k1):
-    """3D case of :func:`_contact_2d`."""
+    """3D contact law on pairs ``k0:k1`` (as :func:`_contact_2d`, with the shear force a vector).
+
+    The Coulomb cap (a square root and a division per pair, needed by few) is left to
+    :func:`_slide_3d`: this loop writes every contact as sticking and returns how many slide.
+    """
     kdt = ks * dt
     nslide = 0
     # unsigned: numba then emits no negative-index wraparound branch, which blocks vectorisation
@@ -275,10 +235,11 @@ def _contact_3d(dt, g, sh, po, kn, ks, mu, k0, k1):
         rs = ri + rj
         touch = dist2 < rs * rs
         dist = np.sqrt(dist2)
+        inv = 1.0 / dist
         ov = rs - dist
-        n0 = d0 / dist
-        n1 = d1 / dist
-        n2 = d2 / dist
+        n0 = d0 * inv
+        n1 = d1 * inv
+        n2 = d2 * inv
         ai = ri - 0.5 * ov
         aj = rj - 0.5 * ov
         o0 = aj * g[9, k] + ai * g[6, k]
@@ -333,7 +294,9 @@ def _contact_3d(dt, g, sh, po, kn, ks, mu, k0, k1):
 
 @njit(cache=True, inline="always")
 def _slide_3d(g, sh, po, mu, k0, k1):
-    """3D case of :func:`_slide_2d`."""
+    """Coulomb cap of pairs ``k0:k1`` after :func:`_contact_3d`: a sliding pair's shear force is
+    scaled to ``mu Fn`` and its outputs rewritten (the geometry recomputed with the same
+    operations, so the values are bitwise those of a cap applied in line)."""
     for k in range(np.uint64(k0), np.uint64(k1)):
         fn = po[9, k]
         lim = mu * fn
@@ -346,10 +309,11 @@ def _slide_3d(g, sh, po, mu, k0, k1):
             d1 = g[1, k]
             d2 = g[2, k]
             dist = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            inv = 1.0 / dist
             ov = (g[12, k] + g[13, k]) - dist
-            n0 = d0 / dist
-            n1 = d1 / dist
-            n2 = d2 / dist
+            n0 = d0 * inv
+            n1 = d1 * inv
+            n2 = d2 * inv
             ai = g[12, k] - 0.5 * ov
             aj = g[13, k] - 0.5 * ov
             cap = lim / np.sqrt(mag2)
@@ -580,7 +544,7 @@ def _run(nsteps, dim, dt, x, v, w, r, minv, iinv, fext, pi, pj, g, sh, po,
         if lim <= 0.0:
             flags[0] = 1
             break
-        _pair_forces(dim, dt, x, v, w, r, pi, pj, g, sh, po, kn, ks, mu)
+        _pair_forces(dim, dt, x, v, w, pi, pj, g, sh, po, kn, ks, mu)
         _wall_forces(dim, x, r, box, wcand, fw, kw, wforce, wcount)
         for a in range(dim):
             box_at_force[a, 0] = box[a, 0]

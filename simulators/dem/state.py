@@ -56,10 +56,11 @@ class DEMState:
         Wall positions, m.
     pi, pj : ndarray, shape (M,)
         Verlet pairs (sorted, ``i < j``).
-    sh : ndarray, shape (dim, M)
-        Their tangential spring forces on ``j``, N, one row per component (rows keep the
-        vectorised contact loop on contiguous memory; :attr:`shear` is the (M, dim) view).
-    po : ndarray, shape (layout(dim)[1], M)
+    sh : ndarray, shape (1, M) in 2D or (3, M) in 3D
+        Their tangential springs, one row per component (rows keep the vectorised contact loop
+        on contiguous memory): in 3D the force on ``j`` (N), in 2D its component ``s`` along the
+        tangent ``t = (-n_y, n_x)`` (N); :attr:`shear` gives the (M, dim) force vectors.
+    po : ndarray, shape (layout(dim)[2], M)
         Per-pair output of the last force evaluation (:func:`._kernels.layout`): force on ``j``,
         torques on ``i`` and ``j``, normal force.
     """
@@ -103,11 +104,15 @@ class DEMState:
         self.skin = float(opts["skin"]) * float(self.r.mean())
         self.pi = np.zeros(0, np.int64)
         self.pj = np.zeros(0, np.int64)
-        self.sh = np.zeros((self.dim, 0))
+        self.sh = np.zeros((K.layout(self.dim)[1], 0))
         self.set_material(material)
         self.rebuild()
         if history is not None:
             hi, hj, hs = history
+            if self.dim == 2:
+                # the stored force turned onto the current tangent, magnitude kept (as each step does)
+                along = np.sum(hs * self._tangents(hi, hj), axis=1)
+                hs = (np.copysign(np.hypot(hs[:, 0], hs[:, 1]), along))[:, None]
             self.sh = merge_history_rows(hi, hj, hs.T, self.pi, self.pj)
         self.refresh_forces()
 
@@ -153,8 +158,9 @@ class DEMState:
         self.sh = merge_history_rows(self.pi, self.pj, self.sh, ni, nj)
         self.pi, self.pj = ni, nj
         m = len(ni)
-        ng, npo = K.layout(self.dim)
+        ng, _, npo = K.layout(self.dim)
         self.g = np.zeros((ng, m))
+        K.fill_radii(self.g, self.r, ni, nj)
         self.po = np.zeros((npo, m))
         self.istart, self.jstart, self.jidx = csr(self.n, ni, nj)
         self.wcand = wall_candidates(self.x, self.r, self.box, self.skin)
@@ -165,8 +171,27 @@ class DEMState:
 
     @property
     def shear(self) -> np.ndarray:
-        """Tangential spring force on ``j`` of every pair, N, shape (M, dim) (a view)."""
-        return self.sh.T
+        """Tangential spring force on ``j`` of every pair, N, shape (M, dim).
+
+        3D: a view of :attr:`sh`; 2D: ``s t`` with the tangent ``t`` of the last evaluation (as
+        :attr:`fpair`, from which it is recovered).
+        """
+        if self.dim == 3:
+            return self.sh.T
+        # the tangent of the last evaluation, recovered from its output: (f0, f1) = fn n + s t
+        s, fn = self.sh[0], self.fnp
+        f0, f1 = self.po[0], self.po[1]
+        q = fn * fn + s * s
+        q = np.where(q > 0, q, np.inf)
+        return np.stack([-(fn * f1 - s * f0) / q * s, (fn * f0 + s * f1) / q * s], axis=1)
+
+    def _tangents(self, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """2D unit tangents ``t = (-n_y, n_x)`` of pairs ``(i, j)`` at the current positions,
+        shape (len(i), 2); a pair at zero distance gets ``t = 0``."""
+        d = self.x[j] - self.x[i]
+        dist = np.hypot(d[:, 0], d[:, 1])
+        n = d / np.where(dist > 0, dist, np.inf)[:, None]
+        return np.stack([-n[:, 1], n[:, 0]], axis=1)
 
     @property
     def fpair(self) -> np.ndarray:
@@ -231,7 +256,7 @@ class DEMState:
     def refresh_forces(self) -> None:
         """Evaluate contact and wall forces at the current positions without moving anything."""
         with _nthreads(self.threads):
-            K._pair_forces(self.dim, 0.0, self.x, self.v, self.w, self.r, self.pi, self.pj, self.g,
+            K._pair_forces(self.dim, 0.0, self.x, self.v, self.w, self.pi, self.pj, self.g,
                            self.sh, self.po, self.kn, self.ks, self.mu)
         K._wall_forces(self.dim, self.x, self.r, self.box, self.wcand, self.fw, self.kw, self.wforce,
                        self.wcount)

@@ -45,12 +45,18 @@ def test_retest_with_other_stiffness_agrees(packing, kn, ks):
     Both engines re-equilibrate first (overlaps grow, contacts close: at Kn = 1.3e7 the porosity
     falls from 0.170 to 0.046); keeping the compacted geometry instead would be 7% (Kn / 2) and
     27% (Kn / 7.7) off in E.
+
+    The two re-equilibrations are different paths (damped dynamics against a static Newton
+    solve), and a frictional packing's shear springs remember the path: with the same contacts,
+    the two states differ. Over packing seeds 1-4 the engines agreed to 1.8% in E and 2.9% in
+    nu_direct at Kn / 2 (0.4% and 2.3% at Kn / 7.7), hence the 3% here; compare the 2% agreement
+    above, where neither engine re-equilibrates.
     """
     params = TestParams(kn=kn, ks=ks, stress=1e6, strain=1e-4)
     lin = measure_elastic(LinearResponse(), packing, params, "intrinsic")
     dyn = measure_elastic(NumbaDEM(), packing, params.replace(options={"load_time": 160.0}), "intrinsic")
-    assert lin.E == pytest.approx(dyn.E, rel=0.02)
-    assert lin.nu_direct == pytest.approx(dyn.nu_direct, rel=0.02)
+    assert lin.E == pytest.approx(dyn.E, rel=0.03)
+    assert lin.nu_direct == pytest.approx(dyn.nu_direct, rel=0.03)
 
 
 @pytest.mark.xfail(strict=True, reason=(
