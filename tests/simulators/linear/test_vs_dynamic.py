@@ -43,7 +43,7 @@ def test_retest_with_other_stiffness_agrees(packing, kn, ks):
     """Calibration retest: the packing compacted at Kn = 1e8 tested at softer contacts.
 
     Both engines re-equilibrate first (overlaps grow, contacts close: at Kn = 1.3e7 the porosity
-    falls from 0.170 to 0.046); keeping the compacted geometry instead would be 7% (Kn / 2) and
+    falls from 0.174 to 0.048); keeping the compacted geometry instead would be 7% (Kn / 2) and
     27% (Kn / 7.7) off in E.
 
     The two re-equilibrations are different paths (damped dynamics against a static Newton
@@ -61,7 +61,7 @@ def test_retest_with_other_stiffness_agrees(packing, kn, ks):
 
 @pytest.mark.xfail(strict=True, reason=(
     "stiffening Kn 1e8 -> 2.5e8 at fixed stress shrinks the overlaps 2.5x; weak contacts open and "
-    "the packing rearranges (numba: porosity 0.170 -> 0.186, coordination 3.73 -> 2.97). The "
+    "the packing rearranges (numba: porosity 0.174 -> 0.188, coordination 3.67 -> 2.96). The "
     "static Newton re-equilibration finds no nearby equilibrium and the linear engine falls back "
     "to the compacted geometry, so it tests a different packing"))
 def test_retest_after_large_stiffening_agrees(packing):
