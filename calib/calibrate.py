@@ -103,7 +103,9 @@ def prepare(s: Settings, sim: Simulator, rundir: RunDirectory | None, progress: 
         guess = first_guess(target, _guess_radius(s, packing), st.contact_density, convention=s.guess_convention,
                             nu_for_guess=s.nu_for_guess,
                             estimate=f"actual packing: Nc = {st.n_contacts}, volume = {st.volume:.6g}, "
-                                     f"porosity = {st.porosity:.4f}")
+                                     f"porosity = {st.porosity:.4f}"
+                                     + (" (Eq. 32: 1 - particle volume / box volume, negative when "
+                                        "the overlaps are large)" if st.porosity < 0 else ""))
     else:
         guess = pre
     spec = make_spec(s, guess["kn"], guess["ks"])

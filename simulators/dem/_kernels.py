@@ -20,7 +20,8 @@ scalar ``s`` with ``Fs = s t``: the rotation with the contact plane is then exac
 construction (no projection, no rescaling), the increment is ``s <- s - Ks (v_c . t) dt``, the
 cap a clamp ``|s| <= mu Fn``, and the torques are ``-a_i s`` and ``-a_j s``. This is the same law
 as the projected vector (they differ only if the contact turned by more than 90 degrees in one
-step) at a third of the arithmetic: no square root or division besides ``|d|``.
+step) without its square root, divisions and projection: the vectorised 2D loop costs 7.9 ns a
+pair instead of 12.8 (``docs/dem.md``).
 
 Walls are rigid, frictionless and axis-aligned: a particle overlapping wall ``w = 2a + s`` by
 ``r - (x_a - lo_a)`` (``s = 0``) or ``r - (hi_a - x_a)`` (``s = 1``) feels ``Kw * overlap``
