@@ -45,8 +45,11 @@ so no run-time overlap checks are needed). The 3D Coulomb cap (a square root and
 pair, needed by few) is applied afterwards to the chunks that have a sliding pair; the 2D cap is
 a clamp, done in line.
 
-Rotations: ``w`` has shape (N, 1) in 2D (spin about z) and (N, 3) in 3D; every kernel takes
-``dim`` at run time, so one compiled version serves both dimensions. The two hot loops (pair
+Particle records: the kernels take the moving state as one array ``P`` of shape (N, 5) in 2D
+(``x0 x1 v0 v1 w``, spin about z) and (N, 9) in 3D (``x0-2 v0-2 w0-2``), so the gather of a pair
+loads one or two cache lines per particle rather than one per array (:func:`record_columns`;
+``DEMState.x``, ``v``, ``w`` are views of it). Every kernel takes ``dim`` at run time, so one
+compiled version serves both dimensions. The two hot loops (pair
 forces, gather + integration) dispatch to a 2D and a 3D loop without run-time ``dim`` branches,
 and index with unsigned integers so numba emits no negative-index wraparound code; both leave
 the arithmetic, and so every result, bitwise unchanged.
@@ -90,26 +93,32 @@ def fill_radii(g: np.ndarray, r: np.ndarray, pi: np.ndarray, pj: np.ndarray) -> 
     g[-1] = r[pj]
 
 
+def record_columns(dim: int) -> tuple[slice, slice, slice]:
+    """Columns of the particle record ``P`` holding positions, velocities and spins in ``dim``."""
+    return (slice(0, 2), slice(2, 4), slice(4, 5)) if dim == 2 else (slice(0, 3), slice(3, 6), slice(6, 9))
+
+
 def fn_row(dim: int) -> int:
     """Row of ``po`` holding the normal force magnitude."""
     return layout(dim)[2] - 1
 
 
 @njit(cache=True)
-def _pair_forces(dim, dt, x, v, w, pi, pj, g, sh, po, kn, ks, mu):
+def _pair_forces(dim, dt, P, pi, pj, g, sh, po, kn, ks, mu):
     """Contact forces of every Verlet pair (see the module docstring) into ``po``.
 
-    ``g`` is the gather buffer, ``sh`` the shear springs and ``po`` the output, each of shape
-    ``(rows, M)`` with the rows of :func:`layout`.
+    ``P`` holds the particle records (:func:`record_columns`); ``g`` is the gather buffer,
+    ``sh`` the shear springs and ``po`` the output, each of shape ``(rows, M)`` with the rows of
+    :func:`layout`.
     """
     if dim == 2:
-        _pair_forces_2d(dt, x, v, w, pi, pj, g, sh, po, kn, ks, mu)
+        _pair_forces_2d(dt, P, pi, pj, g, sh, po, kn, ks, mu)
     else:
-        _pair_forces_3d(dt, x, v, w, pi, pj, g, sh, po, kn, ks, mu)
+        _pair_forces_3d(dt, P, pi, pj, g, sh, po, kn, ks, mu)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def _pair_forces_2d(dt, x, v, w, pi, pj, g, sh, po, kn, ks, mu):
+def _pair_forces_2d(dt, P, pi, pj, g, sh, po, kn, ks, mu):
     """2D: per chunk of pairs, gather (indirect loads) then the vectorised contact law.
 
     ``error_model="numpy"`` here too: the inlined law takes its caller's error model, and a
@@ -120,58 +129,51 @@ def _pair_forces_2d(dt, x, v, w, pi, pj, g, sh, po, kn, ks, mu):
     for c in prange(nch):
         k0 = c * CHUNK
         k1 = min(k0 + CHUNK, m)
-        _gather_2d(x, v, w, pi, pj, g, k0, k1)
+        _gather_2d(P, pi, pj, g, k0, k1)
         _contact_2d(dt, g, sh[0], po, kn, ks, mu, k0, k1)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def _pair_forces_3d(dt, x, v, w, pi, pj, g, sh, po, kn, ks, mu):
+def _pair_forces_3d(dt, P, pi, pj, g, sh, po, kn, ks, mu):
     """3D case of :func:`_pair_forces_2d`."""
     m = pi.shape[0]
     nch = (m + CHUNK - 1) // CHUNK
     for c in prange(nch):
         k0 = c * CHUNK
         k1 = min(k0 + CHUNK, m)
-        _gather_3d(x, v, w, pi, pj, g, k0, k1)
+        _gather_3d(P, pi, pj, g, k0, k1)
         if _contact_3d(dt, g, sh, po, kn, ks, mu, k0, k1) > 0:
             _slide_3d(g, sh, po, mu, k0, k1)
 
 
 @njit(cache=True, inline="always")
-def _gather_2d(x, v, w, pi, pj, g, k0, k1):
+def _gather_2d(P, pi, pj, g, k0, k1):
     """Copy what pairs ``k0:k1`` need from both particles into the rows of ``g`` (not the radii)."""
     # unsigned: numba then emits no negative-index wraparound branch, which blocks vectorisation
     for k in range(np.uint64(k0), np.uint64(k1)):
         # unsigned indices: numba then emits no negative-index wraparound code
         i = np.uint64(pi[k])
         j = np.uint64(pj[k])
-        g[0, k] = x[j, 0] - x[i, 0]
-        g[1, k] = x[j, 1] - x[i, 1]
-        g[2, k] = v[j, 0] - v[i, 0]
-        g[3, k] = v[j, 1] - v[i, 1]
-        g[4, k] = w[i, 0]
-        g[5, k] = w[j, 0]
+        g[0, k] = P[j, 0] - P[i, 0]
+        g[1, k] = P[j, 1] - P[i, 1]
+        g[2, k] = P[j, 2] - P[i, 2]
+        g[3, k] = P[j, 3] - P[i, 3]
+        g[4, k] = P[i, 4]
+        g[5, k] = P[j, 4]
 
 
 @njit(cache=True, inline="always")
-def _gather_3d(x, v, w, pi, pj, g, k0, k1):
+def _gather_3d(P, pi, pj, g, k0, k1):
     """3D case of :func:`_gather_2d`."""
     # unsigned: numba then emits no negative-index wraparound branch, which blocks vectorisation
     for k in range(np.uint64(k0), np.uint64(k1)):
         i = np.uint64(pi[k])
         j = np.uint64(pj[k])
-        g[0, k] = x[j, 0] - x[i, 0]
-        g[1, k] = x[j, 1] - x[i, 1]
-        g[2, k] = x[j, 2] - x[i, 2]
-        g[3, k] = v[j, 0] - v[i, 0]
-        g[4, k] = v[j, 1] - v[i, 1]
-        g[5, k] = v[j, 2] - v[i, 2]
-        g[6, k] = w[i, 0]
-        g[7, k] = w[i, 1]
-        g[8, k] = w[i, 2]
-        g[9, k] = w[j, 0]
-        g[10, k] = w[j, 1]
-        g[11, k] = w[j, 2]
+        for c in range(6):
+            g[c, k] = P[j, c] - P[i, c]
+        for c in range(3):
+            g[6 + c, k] = P[i, 6 + c]
+            g[9 + c, k] = P[j, 6 + c]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -340,7 +342,10 @@ def _slide_3d(g, sh, po, mu, k0, k1):
 
 @njit(cache=True)
 def _wall_forces(dim, x, r, box, wcand, fw, kw, wforce, wcount):
-    """Serial: forces of the walls on the candidate particles; totals per wall (N, count)."""
+    """Serial: forces of the walls on the candidate particles; totals per wall (N, count).
+
+    ``x``: positions, or the particle records ``P`` (positions are their first ``dim`` columns).
+    """
     for q in range(2 * dim):
         wforce[q] = 0.0
         wcount[q] = 0
@@ -362,7 +367,7 @@ def _wall_forces(dim, x, r, box, wcand, fw, kw, wforce, wcount):
 
 
 @njit(cache=True)
-def _integrate(dim, dt, x, v, w, r, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
+def _integrate(dim, dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
                x_ref, lim2, vlim, fnet, flags):
     """Gather the pair forces per particle in a fixed order, damp, and advance (leapfrog).
 
@@ -370,18 +375,18 @@ def _integrate(dim, dt, x, v, w, r, minv, iinv, fext, fw, po, istart, jstart, ji
     build, ``flags[1]`` when a velocity is NaN or exceeds ``sqrt(vlim)``.
     """
     if dim == 2:
-        _integrate_2d(dt, x, v, w, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
+        _integrate_2d(dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
                       x_ref, lim2, vlim, fnet, flags)
     else:
-        _integrate_3d(dt, x, v, w, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
+        _integrate_3d(dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
                       x_ref, lim2, vlim, fnet, flags)
 
 
 @njit(cache=True, parallel=True)
-def _integrate_2d(dt, x, v, w, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
+def _integrate_2d(dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
                   x_ref, lim2, vlim, fnet, flags):
     """2D case of :func:`_integrate`."""
-    for p in prange(np.uint64(x.shape[0])):
+    for p in prange(np.uint64(P.shape[0])):
         p1 = p + np.uint64(1)
         f0 = fw[p, 0] + fext[p, 0]
         f1 = fw[p, 1] + fext[p, 1]
@@ -397,25 +402,25 @@ def _integrate_2d(dt, x, v, w, minv, iinv, fext, fw, po, istart, jstart, jidx, d
             t0 += po[3, k]
         fnet[p, 0] = f0
         fnet[p, 1] = f1
-        v0 = v[p, 0]
-        v1 = v[p, 1]
+        v0 = P[p, 2]
+        v1 = P[p, 3]
         g0 = f0 - damping * abs(f0) * np.sign(v0)
         g1 = f1 - damping * abs(f1) * np.sign(v1)
         mi = minv[p] * dt
         v0 += g0 * mi
         v1 += g1 * mi
-        v[p, 0] = v0
-        v[p, 1] = v1
-        x0 = x[p, 0] + v0 * dt
-        x1 = x[p, 1] + v1 * dt
-        x[p, 0] = x0
-        x[p, 1] = x1
+        P[p, 2] = v0
+        P[p, 3] = v1
+        x0 = P[p, 0] + v0 * dt
+        x1 = P[p, 1] + v1 * dt
+        P[p, 0] = x0
+        P[p, 1] = x1
         d0 = x0 - x_ref[p, 0]
         d1 = x1 - x_ref[p, 1]
         dsp = d0 * d0 + d1 * d1
         vv = v0 * v0 + v1 * v1
-        w0 = w[p, 0]
-        w[p, 0] = w0 + (t0 - damping * abs(t0) * np.sign(w0)) * iinv[p] * dt
+        w0 = P[p, 4]
+        P[p, 4] = w0 + (t0 - damping * abs(t0) * np.sign(w0)) * iinv[p] * dt
         if dsp > lim2:
             flags[0] = 1
         if not (vv <= vlim[p]):
@@ -423,10 +428,10 @@ def _integrate_2d(dt, x, v, w, minv, iinv, fext, fw, po, istart, jstart, jidx, d
 
 
 @njit(cache=True, parallel=True)
-def _integrate_3d(dt, x, v, w, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
+def _integrate_3d(dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
                   x_ref, lim2, vlim, fnet, flags):
     """3D case of :func:`_integrate`."""
-    for p in prange(np.uint64(x.shape[0])):
+    for p in prange(np.uint64(P.shape[0])):
         p1 = p + np.uint64(1)
         f0 = fw[p, 0] + fext[p, 0]
         f1 = fw[p, 1] + fext[p, 1]
@@ -453,33 +458,33 @@ def _integrate_3d(dt, x, v, w, minv, iinv, fext, fw, po, istart, jstart, jidx, d
         fnet[p, 1] = f1
         fnet[p, 2] = f2
         mi = minv[p] * dt
-        v0 = v[p, 0]
-        v1 = v[p, 1]
-        v2 = v[p, 2]
+        v0 = P[p, 3]
+        v1 = P[p, 4]
+        v2 = P[p, 5]
         v0 += (f0 - damping * abs(f0) * np.sign(v0)) * mi
         v1 += (f1 - damping * abs(f1) * np.sign(v1)) * mi
         v2 += (f2 - damping * abs(f2) * np.sign(v2)) * mi
-        v[p, 0] = v0
-        v[p, 1] = v1
-        v[p, 2] = v2
-        x0 = x[p, 0] + v0 * dt
-        x1 = x[p, 1] + v1 * dt
-        x2 = x[p, 2] + v2 * dt
-        x[p, 0] = x0
-        x[p, 1] = x1
-        x[p, 2] = x2
+        P[p, 3] = v0
+        P[p, 4] = v1
+        P[p, 5] = v2
+        x0 = P[p, 0] + v0 * dt
+        x1 = P[p, 1] + v1 * dt
+        x2 = P[p, 2] + v2 * dt
+        P[p, 0] = x0
+        P[p, 1] = x1
+        P[p, 2] = x2
         d0 = x0 - x_ref[p, 0]
         d1 = x1 - x_ref[p, 1]
         d2 = x2 - x_ref[p, 2]
         dsp = d0 * d0 + d1 * d1 + d2 * d2
         vv = v0 * v0 + v1 * v1 + v2 * v2
         ii = iinv[p] * dt
-        w0 = w[p, 0]
-        w1 = w[p, 1]
-        w2 = w[p, 2]
-        w[p, 0] = w0 + (t0 - damping * abs(t0) * np.sign(w0)) * ii
-        w[p, 1] = w1 + (t1 - damping * abs(t1) * np.sign(w1)) * ii
-        w[p, 2] = w2 + (t2 - damping * abs(t2) * np.sign(w2)) * ii
+        w0 = P[p, 6]
+        w1 = P[p, 7]
+        w2 = P[p, 8]
+        P[p, 6] = w0 + (t0 - damping * abs(t0) * np.sign(w0)) * ii
+        P[p, 7] = w1 + (t1 - damping * abs(t1) * np.sign(w1)) * ii
+        P[p, 8] = w2 + (t2 - damping * abs(t2) * np.sign(w2)) * ii
         if dsp > lim2:
             flags[0] = 1
         if not (vv <= vlim[p]):
@@ -522,7 +527,7 @@ def _move_walls(dim, dt, box, wall_mode, wall_target, wall_vel, wforce, wcount, 
 
 
 @njit(cache=True)
-def _run(nsteps, dim, dt, x, v, w, r, minv, iinv, fext, pi, pj, g, sh, po,
+def _run(nsteps, dim, dt, P, r, minv, iinv, fext, pi, pj, g, sh, po,
          istart, jstart, jidx, wcand, fw, box, box_ref, x_ref, wall_mode, wall_target, wall_vel, kn, ks, mu,
          kw, damping, gain, vmax, half_skin, vlim, fnet, wforce, wcount, area, box_at_force, flags):
     """Advance up to ``nsteps`` steps; stop early when a rebuild is due or on blow-up.
@@ -545,12 +550,12 @@ def _run(nsteps, dim, dt, x, v, w, r, minv, iinv, fext, pi, pj, g, sh, po,
         if lim <= 0.0:
             flags[0] = 1
             break
-        _pair_forces(dim, dt, x, v, w, pi, pj, g, sh, po, kn, ks, mu)
-        _wall_forces(dim, x, r, box, wcand, fw, kw, wforce, wcount)
+        _pair_forces(dim, dt, P, pi, pj, g, sh, po, kn, ks, mu)
+        _wall_forces(dim, P, r, box, wcand, fw, kw, wforce, wcount)
         for a in range(dim):
             box_at_force[a, 0] = box[a, 0]
             box_at_force[a, 1] = box[a, 1]
-        _integrate(dim, dt, x, v, w, r, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
+        _integrate(dim, dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
                    x_ref, lim * lim, vlim, fnet, flags)
         _move_walls(dim, dt, box, wall_mode, wall_target, wall_vel, wforce, wcount, kw, gain, vmax, area)
         done += 1

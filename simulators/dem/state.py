@@ -49,9 +49,12 @@ class DEMState:
     Attributes
     ----------
     x, v : ndarray, shape (N, dim)
-        Positions (m) and half-step velocities (m/s).
+        Positions (m) and half-step velocities (m/s): views of :attr:`P`.
     w : ndarray, shape (N, 1) in 2D or (N, 3) in 3D
-        Half-step spins, rad/s.
+        Half-step spins, rad/s: a view of :attr:`P`.
+    P : ndarray, shape (N, 5) in 2D or (N, 9) in 3D
+        The particle records the kernels advance (:func:`._kernels.record_columns`). Write
+        ``x``, ``v``, ``w`` in place (``st.v[:] = 0``); rebinding them would detach them.
     box : ndarray, shape (dim, 2)
         Wall positions, m.
     pi, pj : ndarray, shape (M,)
@@ -76,12 +79,18 @@ class DEMState:
         if t is None:
             t = 1 if self.n < SERIAL_BELOW else numba.config.NUMBA_NUM_THREADS
         self.threads = max(1, min(int(t), numba.config.NUMBA_NUM_THREADS))
-        self.x = np.array(positions, dtype=np.float64, order="C")
+        nrot = 1 if self.dim == 2 else 3
+        # one record per particle (positions, velocities, spins side by side); x, v, w are views
+        self.P = np.zeros((self.n, 2 * self.dim + nrot))
+        cx, cv, cw = K.record_columns(self.dim)
+        self.x, self.v, self.w = self.P[:, cx], self.P[:, cv], self.P[:, cw]
+        self.x[:] = np.asarray(positions, dtype=np.float64)
+        if velocities is not None:
+            self.v[:] = np.asarray(velocities, dtype=np.float64)
+        if spins is not None:
+            self.w[:] = np.asarray(spins, dtype=np.float64).reshape(self.n, nrot)
         self.r = np.array(radii, dtype=np.float64)
         self.box = np.array(box, dtype=np.float64).reshape(self.dim, 2)
-        nrot = 1 if self.dim == 2 else 3
-        self.v = np.zeros((self.n, self.dim)) if velocities is None else np.array(velocities, np.float64)
-        self.w = np.zeros((self.n, nrot)) if spins is None else np.array(spins, np.float64).reshape(self.n, nrot)
         vol = math.pi * self.r**2 if self.dim == 2 else 4.0 / 3.0 * math.pi * self.r**3
         scale = float(opts["mass_scale"])
         self.mass = material.density * vol * scale
@@ -154,7 +163,7 @@ class DEMState:
             self._rebuild()
 
     def _rebuild(self) -> None:
-        ni, nj = build_pairs(self.x, self.r, self.skin, self.opts["neighbour"])
+        ni, nj = build_pairs(np.ascontiguousarray(self.x), self.r, self.skin, self.opts["neighbour"])
         self.sh = merge_history_rows(self.pi, self.pj, self.sh, ni, nj)
         self.pi, self.pj = ni, nj
         m = len(ni)
@@ -219,7 +228,7 @@ class DEMState:
 
     def _run(self, left: int) -> None:
         while left > 0:
-            done = K._run(left, self.dim, self.dt, self.x, self.v, self.w, self.r, self.minv, self.iinv,
+            done = K._run(left, self.dim, self.dt, self.P, self.r, self.minv, self.iinv,
                           self.fext, self.pi, self.pj, self.g, self.sh, self.po, self.istart, self.jstart, self.jidx, self.wcand, self.fw, self.box, self.box_ref,
                           self.x_ref, self.wall_mode, self.wall_target, self.wall_vel, self.kn, self.ks,
                           self.mu, self.kw, self.damping, float(self.opts["servo_gain"]), self.vmax,
@@ -256,9 +265,9 @@ class DEMState:
     def refresh_forces(self) -> None:
         """Evaluate contact and wall forces at the current positions without moving anything."""
         with _nthreads(self.threads):
-            K._pair_forces(self.dim, 0.0, self.x, self.v, self.w, self.pi, self.pj, self.g,
+            K._pair_forces(self.dim, 0.0, self.P, self.pi, self.pj, self.g,
                            self.sh, self.po, self.kn, self.ks, self.mu)
-        K._wall_forces(self.dim, self.x, self.r, self.box, self.wcand, self.fw, self.kw, self.wforce,
+        K._wall_forces(self.dim, self.P, self.r, self.box, self.wcand, self.fw, self.kw, self.wforce,
                        self.wcount)
         self.box_at_force[:] = self.box
         net = self.fw + self.fext
@@ -279,7 +288,8 @@ class DEMState:
 
     def balance(self) -> tuple[float, float]:
         """(unbalanced-force ratio, kinetic energy J) at the last step."""
-        fnet, fc, ke = K._balance(self.dim, self.fnet, self.po, self.v, self.w, self.mass,
+        fnet, fc, ke = K._balance(self.dim, self.fnet, self.po, np.ascontiguousarray(self.v),
+                                  np.ascontiguousarray(self.w), self.mass,
                                   self.inertia)
         return (fnet / fc if fc > 0 else (0.0 if fnet == 0 else math.inf)), ke
 
