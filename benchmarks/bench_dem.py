@@ -56,7 +56,10 @@ def dense_packing(dim: int, n: int):
 
 
 def state_bytes(st: DEMState) -> int:
-    return sum(a.nbytes for a in vars(st).values() if isinstance(a, np.ndarray))
+    """Bytes of the state's arrays, each buffer once (``x``, ``v``, ``w`` are views of ``P``)."""
+    arrays = [a for a in vars(st).values() if isinstance(a, np.ndarray)]
+    owners = {id(a) for a in arrays}
+    return sum(a.nbytes for a in arrays if a.base is None or id(a.base) not in owners)
 
 
 def bench_step(p, threads: int, target_work: float = 1e7, reps: int = 3):
