@@ -161,3 +161,39 @@ def test_stiffness_ramp_is_reversible(packing2d):
     assert float(np.prod(st.box[:, 1] - st.box[:, 0])) == pytest.approx(area0, rel=1e-3)
     assert abs(st.contact_list().n - nc0) <= 0.02 * nc0
     assert np.all(np.abs(st.wall_stress() / 1e6 - 1) < 1e-3)
+
+
+def test_2d_springs_are_tangent_capped_and_survive_a_save(packing2d):
+    """The 2D spring is stored as a scalar along the tangent; the force vectors it reports lie in
+    the tangent of the last evaluation, obey |Fs| <= mu Fn, and a state -> packing -> state
+    round trip gives back the same springs (to rounding)."""
+    from simulators.dem.options import resolve
+    from simulators.dem.state import DEMState
+
+    mu = 0.03  # below the springs' mobilisation after compaction at 0.1: some slide, some stick
+    opts = resolve({"threads": 1})
+    st = DEMState.from_packing(packing2d, packing2d.material.replace(friction=mu), opts)
+    st.wall_mode[:] = 2
+    st.wall_target[:] = 1e6
+    st.v[:, 0] += 0.02 * np.sin(7.0 * st.x[:, 1])  # shear the packing a little: springs load, some slide
+    st.run(400)
+    on = st.fnp > 0
+    fs, fn = st.shear[on], st.fnp[on]
+    n = (st.fpair[on] - fs) / fn[:, None]  # the normal of the last evaluation: fpair = fn n + Fs
+    assert np.allclose(np.hypot(n[:, 0], n[:, 1]), 1.0, atol=1e-12)
+    assert np.max(np.abs(np.sum(n * fs, axis=1))) <= 1e-12 * np.max(np.abs(fs))
+    mag = np.hypot(fs[:, 0], fs[:, 1])
+    assert np.all(mag <= mu * fn * (1 + 1e-12))
+    assert np.any(mag >= mu * fn * (1 - 1e-12)) and np.any(mag > 0)  # some slide, some stick
+
+    # the reloaded state evaluates its forces at the saved positions, one step on from the last
+    # evaluation: each spring comes back as it was, capped at the new mu Fn
+    back = DEMState.from_packing(st.to_packing(1e6, {}), st.material, opts)
+    new = {(i, j): (s, f) for i, j, s, f in zip(back.pi, back.pj, back.sh[0], back.fnp)}
+    old = list(zip(st.pi[on], st.pj[on], st.sh[0][on]))
+    assert all((i, j) in new for i, j, _ in old)
+    got = np.array([new[i, j][0] for i, j, _ in old])
+    cap = mu * np.array([new[i, j][1] for i, j, _ in old])
+    s0 = np.array([s for _, _, s in old])
+    assert np.allclose(got, np.sign(s0) * np.minimum(np.abs(s0), cap), rtol=1e-12, atol=0)
+    assert np.any(np.abs(s0) < cap) and np.any(np.abs(s0) > cap)
