@@ -151,7 +151,6 @@ def _gather_2d(P, pi, pj, g, k0, k1):
     """Copy what pairs ``k0:k1`` need from both particles into the rows of ``g`` (not the radii)."""
     # unsigned: numba then emits no negative-index wraparound branch, which blocks vectorisation
     for k in range(np.uint64(k0), np.uint64(k1)):
-        # unsigned indices: numba then emits no negative-index wraparound code
         i = np.uint64(pi[k])
         j = np.uint64(pj[k])
         g[0, k] = P[j, 0] - P[i, 0]
