@@ -19,12 +19,16 @@ Cases
   state is built (Verlet list included) and advanced 50 steps on 2 threads. Prints the peak RSS
   of the process (numba and LLVM included), the engine's bytes per particle and the step time.
 
+* ``--kernels``: instead, each kernel of the step timed alone on one thread (pair kernel =
+  gather + law; force sums + damping + leapfrog; walls) and the contact law alone per pair, on
+  the same dense packings (default N = 2k; ``--sizes`` for others). These figures give the
+  floor of the design: the law alone, per particle-step, before any gather or integration.
 * ``--case1-table``: instead, E and nu of paper case 1 at Kn = 1e8, Ks/Kn = 0.1, 0.5, 1.0 (one
   packing compacted at Ks = 5e7, retested), in every 2D convention with nu_direct, beside the
   simplified kinematic (Eqs. 22-23, derived), static and generalised kinematic (this packing's
   contact list) predictions of :mod:`homog`.
 
-Usage: ``nice -n 10 python benchmarks/bench_dem.py [--quick | --case1-table | --memory [N]]``
+Usage: ``nice -n 10 python benchmarks/bench_dem.py [--quick | --kernels | --case1-table | --memory [N]]``
 (``--quick``: N = 2k, 8k only). Step times are the best of three runs of the same length (the
 machine is shared; the median is printed beside it).
 """
@@ -37,9 +41,11 @@ import time
 
 import numba
 import numpy as np
+from numba import njit, prange
 
 from simulators.dem.options import resolve
 from simulators.dem.simulator import NumbaDEM
+from simulators.dem import _kernels as K
 from simulators.dem.state import DEMState
 from simulators.dem._neighbours import build_pairs
 from simulators.measure import measure_elastic
@@ -76,6 +82,69 @@ def bench_step(p, threads: int, target_work: float = 1e7, reps: int = 3):
         st.run(steps)
         times.append((time.perf_counter() - t) / steps / p.n * 1e9)
     return min(times), float(np.median(times)), st, (st.rebuilds - r0) / reps, steps
+
+
+@njit(parallel=True, error_model="numpy")
+def _law_only_2d(dt, g, sh, po, kn, ks, mu):
+    """The 2D contact law alone (no gather), over the same chunks as the engine's pair kernel."""
+    m = g.shape[1]
+    nch = (m + K.CHUNK - 1) // K.CHUNK
+    for c in prange(nch):
+        k0 = c * K.CHUNK
+        K._contact_2d(dt, g, sh[0], po, kn, ks, mu, k0, min(k0 + K.CHUNK, m))
+
+
+@njit(parallel=True, error_model="numpy")
+def _law_only_3d(dt, g, sh, po, kn, ks, mu):
+    """3D case of :func:`_law_only_2d` (a loop of its own, as in the engine: one ``prange``
+    body holding both laws keeps LLVM from vectorising the 3D one)."""
+    m = g.shape[1]
+    nch = (m + K.CHUNK - 1) // K.CHUNK
+    for c in prange(nch):
+        k0 = c * K.CHUNK
+        K._contact_3d(dt, g, sh, po, kn, ks, mu, k0, min(k0 + K.CHUNK, m))
+
+
+def _best_ns(f, per: int, reps: int = 5) -> float:
+    """Best of ``reps`` runs of ``f`` repeated to about 3e6 items, ns per item (``per`` a call)."""
+    f()
+    calls = max(int(3e6 / per), 50)
+    best = np.inf
+    for _ in range(reps):
+        t = time.perf_counter()
+        for _ in range(calls):
+            f()
+        best = min(best, (time.perf_counter() - t) / calls / per * 1e9)
+    return best
+
+
+def kernels_case(p) -> str:
+    """One line: each kernel of the step alone on one thread, ns per particle (law also per pair).
+
+    The kernels run at dt = 0 on the state after 50 steps, so repeated calls see the same
+    contacts (at dt = 0 nothing moves and no spring grows).
+    """
+    numba.set_num_threads(1)
+    st = DEMState.from_packing(p, p.material.replace(friction=1.0), resolve({"threads": 1}))
+    st.wall_mode[:] = 2
+    st.wall_target[:] = p.stress
+    st.run(50)
+    numba.set_num_threads(1)
+    n, m, d = st.n, len(st.pi), st.dim
+    pair = _best_ns(lambda: K._pair_forces(d, 0.0, st.P, st.pi, st.pj, st.g, st.sh, st.po, st.kn,
+                                           st.ks, st.mu), n)
+    law_only = _law_only_2d if d == 2 else _law_only_3d
+    law = _best_ns(lambda: law_only(0.0, st.g, st.sh, st.po, st.kn, st.ks, st.mu), m)
+    big = np.full(n, np.inf)
+    integ = _best_ns(lambda: K._integrate(d, 0.0, st.P, st.minv, st.iinv, st.fext, st.fw, st.po, st.istart,
+                                          st.jstart, st.jidx, st.damping, st.x_ref, np.inf, big, st.fnet,
+                                          st.flags), n)
+    walls = _best_ns(lambda: K._wall_forces(d, st.P, st.r, st.box, st.wcand, st.fw, st.kw, st.wforce,
+                                            st.wcount), n)
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    return (f"kernel dim {d} N {n:6d} (1 thread, ns per particle-step): pair kernel {pair:5.1f} "
+            f"(law alone {law * m / n:5.1f} = {law:4.1f} ns a pair x {m / n:.2f} pairs), force sums + "
+            f"damping + leapfrog {integ:5.1f}, walls {walls:4.1f}; sum {pair + integ + walls:5.1f}")
 
 
 def lattice_cloud(dim: int, n: int, r_mean: float = 0.25, seed: int = 1):
@@ -188,6 +257,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--case1-table", action="store_true")
+    ap.add_argument("--kernels", action="store_true",
+                    help="instead, each kernel alone on one thread, and the contact law per pair")
     ap.add_argument("--sizes", help="comma-separated N to run instead (smoke runs)")
     ap.add_argument("--no-case1", action="store_true", help="skip the case-1 evaluation")
     ap.add_argument("--memory", nargs="?", const=1_000_000, type=int, metavar="N",
@@ -203,6 +274,11 @@ def main() -> None:
         return
     if args.case1_table:
         case1_table(int(args.sizes) if args.sizes else 1833)
+        return
+    if args.kernels:
+        for dim in (2, 3):
+            for n in (tuple(int(v) for v in args.sizes.split(",")) if args.sizes else (2000,)):
+                print(kernels_case(dense_packing(dim, n)), flush=True)
         return
     ns = (2000, 8000) if args.quick else (2000, 8000, 32000)
     if args.sizes:
