@@ -564,8 +564,12 @@ def _run(nsteps, dim, dt, P, r, minv, iinv, fext, pi, pj, g, sh, po,
 
 
 @njit(cache=True)
-def _balance(dim, fnet, po, v, w, m, inertia):
-    """Serial sums: (mean |net force|, mean |contact force| over touching pairs, kinetic energy)."""
+def _balance(dim, fnet, po, P, m, inertia):
+    """Serial sums: (mean |net force|, mean |contact force| over touching pairs, kinetic energy).
+
+    ``P``: the particle records (:func:`record_columns`: velocities from column ``dim``, spins
+    from ``2 dim``).
+    """
     n = fnet.shape[0]
     s = 0.0
     ke = 0.0
@@ -574,11 +578,11 @@ def _balance(dim, fnet, po, v, w, m, inertia):
         vv = 0.0
         for c in range(dim):
             q += fnet[p, c] * fnet[p, c]
-            vv += v[p, c] * v[p, c]
+            vv += P[p, dim + c] * P[p, dim + c]
         s += np.sqrt(q)
         ww = 0.0
-        for c in range(w.shape[1]):
-            ww += w[p, c] * w[p, c]
+        for c in range(2 * dim, P.shape[1]):
+            ww += P[p, c] * P[p, c]
         ke += 0.5 * (m[p] * vv + inertia[p] * ww)
     sc = 0.0
     nc = 0

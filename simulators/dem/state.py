@@ -163,6 +163,7 @@ class DEMState:
             self._rebuild()
 
     def _rebuild(self) -> None:
+        # a contiguous copy of the positions: the builders are compiled for C-ordered arrays
         ni, nj = build_pairs(np.ascontiguousarray(self.x), self.r, self.skin, self.opts["neighbour"])
         self.sh = merge_history_rows(self.pi, self.pj, self.sh, ni, nj)
         self.pi, self.pj = ni, nj
@@ -288,9 +289,7 @@ class DEMState:
 
     def balance(self) -> tuple[float, float]:
         """(unbalanced-force ratio, kinetic energy J) at the last step."""
-        fnet, fc, ke = K._balance(self.dim, self.fnet, self.po, np.ascontiguousarray(self.v),
-                                  np.ascontiguousarray(self.w), self.mass,
-                                  self.inertia)
+        fnet, fc, ke = K._balance(self.dim, self.fnet, self.po, self.P, self.mass, self.inertia)
         return (fnet / fc if fc > 0 else (0.0 if fnet == 0 else math.inf)), ke
 
     def elastic_energy(self) -> float:
