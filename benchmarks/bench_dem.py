@@ -137,7 +137,7 @@ def kernels_case(p) -> str:
     law = _best_ns(lambda: law_only(0.0, st.g, st.sh, st.po, st.kn, st.ks, st.mu), m)
     big = np.full(n, np.inf)
     integ = _best_ns(lambda: K._integrate(d, 0.0, st.P, st.minv, st.iinv, st.fext, st.fw, st.po, st.istart,
-                                          st.jstart, st.jidx, st.damping, st.x_ref, np.inf, big, st.fnet,
+                                          st.jstart, st.jidx, st.damping, st.x_ref, big, big, st.fnet,
                                           st.flags), n)
     walls = _best_ns(lambda: K._wall_forces(d, st.P, st.r, st.box, st.wcand, st.fw, st.kw, st.wforce,
                                             st.wcount), n)

@@ -60,9 +60,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-# status bits returned by _run
+# flags[0] set by _run
 ST_REBUILD = 1
-ST_BLOWUP = 2
+ST_WALLS = 2
 
 # wall modes
 WALL_FIXED = 0
@@ -370,8 +370,8 @@ def _integrate(dim, dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx, dampi
                x_ref, lim2, vlim, fnet, flags):
     """Gather the pair forces per particle in a fixed order, damp, and advance (leapfrog).
 
-    ``flags[0]`` is set when a particle has moved more than ``sqrt(lim2)`` since the last list
-    build, ``flags[1]`` when a velocity is NaN or exceeds ``sqrt(vlim)``.
+    ``flags[0]`` is set when a particle ``p`` has moved more than ``sqrt(lim2[p])`` (its half
+    skin) since the last list build, ``flags[1]`` when a velocity is NaN or exceeds ``sqrt(vlim)``.
     """
     if dim == 2:
         _integrate_2d(dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
@@ -420,7 +420,7 @@ def _integrate_2d(dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx, damping
         vv = v0 * v0 + v1 * v1
         w0 = P[p, 4]
         P[p, 4] = w0 + (t0 - damping * abs(t0) * np.sign(w0)) * iinv[p] * dt
-        if dsp > lim2:
+        if dsp > lim2[p]:
             flags[0] = 1
         if not (vv <= vlim[p]):
             flags[1] = 1
@@ -484,7 +484,7 @@ def _integrate_3d(dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx, damping
         P[p, 6] = w0 + (t0 - damping * abs(t0) * np.sign(w0)) * ii
         P[p, 7] = w1 + (t1 - damping * abs(t1) * np.sign(w1)) * ii
         P[p, 8] = w2 + (t2 - damping * abs(t2) * np.sign(w2)) * ii
-        if dsp > lim2:
+        if dsp > lim2[p]:
             flags[0] = 1
         if not (vv <= vlim[p]):
             flags[1] = 1
@@ -528,10 +528,12 @@ def _move_walls(dim, dt, box, wall_mode, wall_target, wall_vel, wforce, wcount, 
 @njit(cache=True)
 def _run(nsteps, dim, dt, P, r, minv, iinv, fext, pi, pj, g, sh, po,
          istart, jstart, jidx, wcand, fw, box, box_ref, x_ref, wall_mode, wall_target, wall_vel, kn, ks, mu,
-         kw, damping, gain, vmax, half_skin, vlim, fnet, wforce, wcount, area, box_at_force, flags):
-    """Advance up to ``nsteps`` steps; stop early when a rebuild is due or on blow-up.
+         kw, damping, gain, vmax, wall_skin, lim2, vlim, fnet, wforce, wcount, area, box_at_force, flags):
+    """Advance up to ``nsteps`` steps; stop early when a list is due or on blow-up.
 
-    Returns the number of steps done. ``flags[0]``: rebuild due, ``flags[1]``: blow-up.
+    Returns the number of steps done. ``flags[0]``: 1 when the Verlet list is due (a particle
+    ``p`` moved more than its half skin ``sqrt(lim2[p])`` since the build), 2 when only the wall
+    candidates are (a wall moved ``wall_skin`` since they were chosen); ``flags[1]``: blow-up.
     ``wforce``, ``wcount``, ``box_at_force`` hold the wall forces of the last step and the wall
     positions they were computed at.
     """
@@ -545,9 +547,8 @@ def _run(nsteps, dim, dt, P, r, minv, iinv, fext, pi, pj, g, sh, po,
                 dd = abs(box[a, s] - box_ref[a, s])
                 if dd > wmove:
                     wmove = dd
-        lim = half_skin - wmove
-        if lim <= 0.0:
-            flags[0] = 1
+        if wmove >= wall_skin:
+            flags[0] = 2
             break
         _pair_forces(dim, dt, P, pi, pj, g, sh, po, kn, ks, mu)
         _wall_forces(dim, P, r, box, wcand, fw, kw, wforce, wcount)
@@ -555,7 +556,7 @@ def _run(nsteps, dim, dt, P, r, minv, iinv, fext, pi, pj, g, sh, po,
             box_at_force[a, 0] = box[a, 0]
             box_at_force[a, 1] = box[a, 1]
         _integrate(dim, dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
-                   x_ref, lim * lim, vlim, fnet, flags)
+                   x_ref, lim2, vlim, fnet, flags)
         _move_walls(dim, dt, box, wall_mode, wall_target, wall_vel, wforce, wcount, kw, gain, vmax, area)
         done += 1
         if flags[1] != 0 or flags[0] != 0:

@@ -1,11 +1,12 @@
-"""Verlet neighbour list with a skin: pairs ``i < j`` with ``|x_j - x_i| < r_i + r_j + skin``.
+"""Verlet neighbour list with per-particle skins: pairs ``i < j`` with ``|x_j - x_i| < r_i + r_j + h_i + h_j``.
 
-The list is rebuilt only when some particle (or wall) has moved more than half the skin since
-the last build, so no contact can be missed in between. Two builders give the same sorted list:
-a numba cell list (``"cells"``) and scipy's ``cKDTree.query_pairs`` (``"kdtree"``). Contact
-history (the tangential springs) is carried across rebuilds by a sorted merge on ``(i, j)``.
-The per-particle CSR list used to gather pair forces deterministically is built here too.
-"""
+``h_i`` is particle ``i``'s half skin (the base one, or more for the few particles that move:
+:meth:`.state.DEMState._list_due`). The list is rebuilt only when some particle has moved more
+than its own ``h_i`` since the last build, so no contact can be missed in between. Two builders
+give the same sorted list: a numba cell list (``"cells"``) and scipy's ``cKDTree.query_pairs``
+(``"kdtree"``). Contact history (the tangential springs) is carried across rebuilds by a sorted
+merge on ``(i, j)``. The per-particle CSR list used to gather pair forces deterministically is
+built here too."""
 
 from __future__ import annotations
 
@@ -73,14 +74,16 @@ def _sort_run(out, base, cnt):
 
 
 @njit(cache=True)
-def _scan_2d(i, x, r, skin, cid, ncell, start, order, xs, rs, out, base):
+def _scan_2d(i, x, ri, cid, ncell, start, order, xs, rs, ws, out, base):
     """Neighbours ``j > i`` of particle ``i`` in the 3x3 cells around it, written sorted to
     ``out[base:base + count]``; returns the count.
 
-    ``xs``, ``rs`` are the positions and radii in cell order (``xs[q] = x[order[q]]``), so the
-    scan reads memory in sequence (the three cells of a row are one run); every candidate is
-    written and kept or overwritten without a branch, and the short run is sorted at the end
-    (``out`` has room for every candidate). Unsigned indices: no wraparound code.
+    ``ri`` is ``r_i + h_i`` (radius plus half skin); ``xs``, ``rs``, ``ws`` are the positions,
+    the ``r_j + h_j`` and the wide flags in cell order (``xs[q] = x[order[q]]``), so the scan
+    reads memory in sequence (the three cells of a row are one run); wide particles are left to
+    :func:`_wide_pairs`. Every candidate is written and kept or overwritten without a branch,
+    and the short run is sorted at the end (``out`` has room for every candidate). Unsigned
+    indices: no wraparound code.
     """
     c = cid[i]
     q1 = c % ncell[1]
@@ -89,7 +92,6 @@ def _scan_2d(i, x, r, skin, cid, ncell, start, order, xs, rs, out, base):
     hi1 = min(q1 + 1, ncell[1] - 1) + 1
     xi0 = x[i, 0]
     xi1 = x[i, 1]
-    ri = r[i] + skin
     cnt = 0
     for c0 in range(max(q0 - 1, 0), min(q0 + 1, ncell[0] - 1) + 1):
         cc = c0 * ncell[1]
@@ -99,13 +101,13 @@ def _scan_2d(i, x, r, skin, cid, ncell, start, order, xs, rs, out, base):
             d1 = xs[q, 1] - xi1
             cut = ri + rs[q]
             out[np.uint64(base + cnt)] = j
-            cnt += 1 if (j > i) & (d0 * d0 + d1 * d1 < cut * cut) else 0
+            cnt += 1 if (j > i) & (d0 * d0 + d1 * d1 < cut * cut) & (ws[q] == 0) else 0
     _sort_run(out, base, cnt)
     return cnt
 
 
 @njit(cache=True)
-def _scan_3d(i, x, r, skin, cid, ncell, start, order, xs, rs, out, base):
+def _scan_3d(i, x, ri, cid, ncell, start, order, xs, rs, ws, out, base):
     """3D case of :func:`_scan_2d` (3x3 runs of three cells)."""
     c = cid[i]
     n2 = ncell[2]
@@ -118,7 +120,6 @@ def _scan_3d(i, x, r, skin, cid, ncell, start, order, xs, rs, out, base):
     xi0 = x[i, 0]
     xi1 = x[i, 1]
     xi2 = x[i, 2]
-    ri = r[i] + skin
     cnt = 0
     for c0 in range(max(q0 - 1, 0), min(q0 + 1, ncell[0] - 1) + 1):
         for c1 in range(max(q1 - 1, 0), min(q1 + 1, ncell[1] - 1) + 1):
@@ -130,7 +131,7 @@ def _scan_3d(i, x, r, skin, cid, ncell, start, order, xs, rs, out, base):
                 d2 = xs[q, 2] - xi2
                 cut = ri + rs[q]
                 out[np.uint64(base + cnt)] = j
-                cnt += 1 if (j > i) & (d0 * d0 + d1 * d1 + d2 * d2 < cut * cut) else 0
+                cnt += 1 if (j > i) & (d0 * d0 + d1 * d1 + d2 * d2 < cut * cut) & (ws[q] == 0) else 0
     _sort_run(out, base, cnt)
     return cnt
 
@@ -152,46 +153,137 @@ def _capacity(i, dim, cid, ncell, start):
     return cap
 
 
-@njit(cache=True, parallel=True)
-def _cell_pairs(dim, x, r, skin, lo, inv, ncell):
-    """Sorted pairs (i<j) within ``r_i + r_j + skin`` by a cell list (cells >= the cutoff).
+@njit(cache=True)
+def _cell_range(c, dim, ncell, k):
+    """Cell coordinates of flat cell ``c`` and the ranges ``[lo, hi)`` of the cells within ``k``
+    of it along each axis (the third axis a single cell in 2D)."""
+    n2 = ncell[2] if dim == 3 else 1
+    q2 = c % n2
+    c //= n2
+    q1 = c % ncell[1]
+    q0 = c // ncell[1]
+    return (max(q0 - k, 0), min(q0 + k, ncell[0] - 1) + 1, max(q1 - k, 0), min(q1 + k, ncell[1] - 1) + 1,
+            max(q2 - k, 0), min(q2 + k, n2 - 1) + 1, n2)
 
-    One distance pass: each particle writes its sorted neighbours into a slot sized by the
-    occupancy of its 3^dim cells, and the slots are then packed.
+
+@njit(cache=True, parallel=True)
+def _wide_pairs(dim, x, hr, wide, widx, kreach, cid, ncell, start, order):
+    """Pairs with a wide particle (a half skin above the base one), sorted by ``(i, j)``.
+
+    Each wide particle ``w`` scans the cells within ``kreach`` of its own (enough to reach
+    ``hr_w + max hr``) for every other particle ``j`` with ``|x_j - x_w| < hr_w + hr_j``; a pair
+    of two wide particles is kept from the scan of the smaller index only.
+    """
+    n = x.shape[0]
+    nw = widx.shape[0]
+    slot = np.zeros(nw + 1, np.int64)
+    for t in prange(nw):
+        a0, a1, b0, b1, c0, c1, n2 = _cell_range(cid[widx[t]], dim, ncell, kreach[t])
+        cap = 0
+        for u in range(a0, a1):
+            for v in range(b0, b1):
+                cc = (u * ncell[1] + v) * n2
+                cap += start[cc + c1] - start[cc + c0]
+        slot[t + 1] = cap
+    for t in range(nw):
+        slot[t + 1] += slot[t]
+    key = np.empty(slot[nw], np.int64)
+    cnt = np.zeros(nw, np.int64)
+    for t in prange(nw):
+        w = widx[t]
+        a0, a1, b0, b1, c0, c1, n2 = _cell_range(cid[w], dim, ncell, kreach[t])
+        m = slot[t]
+        for u in range(a0, a1):
+            for v in range(b0, b1):
+                cc = (u * ncell[1] + v) * n2
+                for q in range(start[cc + c0], start[cc + c1]):
+                    j = order[q]
+                    if j == w or (wide[j] and j < w):
+                        continue
+                    d2 = 0.0
+                    for a in range(dim):
+                        dd = x[j, a] - x[w, a]
+                        d2 += dd * dd
+                    cut = hr[w] + hr[j]
+                    if d2 < cut * cut:
+                        key[m] = min(w, j) * n + max(w, j)
+                        m += 1
+        cnt[t] = m - slot[t]
+    tot = 0
+    for t in range(nw):
+        tot += cnt[t]
+    keys = np.empty(tot, np.int64)
+    o = 0
+    for t in range(nw):
+        for k in range(cnt[t]):
+            keys[o] = key[slot[t] + k]
+            o += 1
+    keys.sort()
+    return keys // n, keys % n
+
+
+@njit(cache=True, parallel=True)
+def _cell_pairs(dim, x, hr, wide, widx, kreach, lo, inv, ncell):
+    """Sorted pairs (i<j) with ``|x_j - x_i| < hr_i + hr_j`` by a cell list (cells >= the
+    largest cutoff between two particles that are not wide).
+
+    ``hr``: radius plus half skin of each particle. One distance pass: each particle that is
+    not wide writes its sorted neighbours that are not wide into a slot sized by the occupancy
+    of its 3^dim cells; the pairs with a wide particle come from :func:`_wide_pairs`; each
+    particle's two sorted runs are then merged into the packed list.
     """
     n = x.shape[0]
     cid, start, order = _bin(dim, x, lo, inv, ncell)
     slot = np.zeros(n + 1, np.int64)
     for i in prange(n):
-        slot[i + 1] = _capacity(i, dim, cid, ncell, start)
+        slot[i + 1] = 0 if wide[i] else _capacity(i, dim, cid, ncell, start)
     for p in range(n):
         slot[p + 1] += slot[p]
     xs = np.empty((n, dim))
     rs = np.empty(n)
+    ws = np.empty(n, np.uint8)
     for q in prange(n):
         p = order[q]
         for a in range(dim):
             xs[q, a] = x[p, a]
-        rs[q] = r[p]
+        rs[q] = hr[p]
+        ws[q] = wide[p]
     buf = np.empty(slot[n], np.int64)
-    counts = np.empty(n, np.int64)
+    counts = np.zeros(n, np.int64)
     if dim == 2:
         for i in prange(n):
-            counts[i] = _scan_2d(i, x, r, skin, cid, ncell, start, order, xs, rs, buf, slot[i])
+            if not wide[i]:
+                counts[i] = _scan_2d(i, x, hr[i], cid, ncell, start, order, xs, rs, ws, buf, slot[i])
     else:
         for i in prange(n):
-            counts[i] = _scan_3d(i, x, r, skin, cid, ncell, start, order, xs, rs, buf, slot[i])
+            if not wide[i]:
+                counts[i] = _scan_3d(i, x, hr[i], cid, ncell, start, order, xs, rs, ws, buf, slot[i])
+    wa, wb = _wide_pairs(dim, x, hr, wide, widx, kreach, cid, ncell, start, order)
+    wst = np.zeros(n + 1, np.int64)
+    for t in range(wa.shape[0]):
+        wst[wa[t] + 1] += 1
+    for p in range(n):
+        wst[p + 1] += wst[p]
     offs = np.zeros(n + 1, np.int64)
     for p in range(n):
-        offs[p + 1] = offs[p] + counts[p]
+        offs[p + 1] = offs[p] + counts[p] + (wst[p + 1] - wst[p])
     out_j = np.empty(offs[n], np.int64)
     out_i = np.empty(offs[n], np.int64)
     for i in prange(n):
         b = slot[i]
+        e = b + counts[i]
+        u = wst[i]
+        ue = wst[i + 1]
         o = offs[i]
-        for k in range(counts[i]):
-            out_j[o + k] = buf[b + k]
-            out_i[o + k] = i
+        while b < e or u < ue:
+            if u >= ue or (b < e and buf[b] < wb[u]):
+                out_j[o] = buf[b]
+                b += 1
+            else:
+                out_j[o] = wb[u]
+                u += 1
+            out_i[o] = i
+            o += 1
     return out_i, out_j
 
 
@@ -229,36 +321,51 @@ def _csr(n, pi, pj):
     return istart, jstart, jidx
 
 
-def build_pairs(x: np.ndarray, r: np.ndarray, skin: float, method: str) -> tuple[np.ndarray, np.ndarray]:
-    """Sorted Verlet pairs ``(i, j)``, ``i < j``, ``|x_j - x_i| < r_i + r_j + skin``.
+def build_pairs(x: np.ndarray, r: np.ndarray, skin: float, method: str,
+                half_skins: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted Verlet pairs ``(i, j)``, ``i < j``, ``|x_j - x_i| < r_i + r_j + h_i + h_j``.
 
     Parameters
     ----------
     x : ndarray, shape (N, dim)
     r : ndarray, shape (N,)
     skin : float
-        Verlet skin, m.
+        Base Verlet skin, m: every particle's half skin ``h_i`` is ``skin / 2`` unless
+        ``half_skins`` says otherwise.
     method : {"cells", "kdtree"}
+    half_skins : ndarray, shape (N,), optional
+        Per-particle half skins ``h_i >= skin / 2``, m. The few particles above ``skin / 2``
+        ("wide": rattlers given room to move, :class:`.state.DEMState`) are searched apart,
+        over as many cells as their reach needs, so the cells stay sized by the base skin.
+
+    Returns
+    -------
+    pi, pj : ndarray of int64
+        The pairs, sorted by ``(i, j)``: the same list for either method.
     """
     n, dim = x.shape
     if n < 2:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    base = 0.5 * float(skin)
+    h = np.full(n, base) if half_skins is None else np.maximum(np.asarray(half_skins, np.float64), base)
+    hr = r + h
     rmax = float(r.max())
-    cut = 2.0 * rmax + skin
     if method == "kdtree":
         # an unbalanced, non-compact tree builds 2x faster and finds the same pairs
         tree = cKDTree(x, balanced_tree=False, compact_nodes=False)
-        p = tree.query_pairs(cut, output_type="ndarray").astype(np.int64)
+        p = tree.query_pairs(2.0 * float(hr.max()), output_type="ndarray").astype(np.int64)
         if len(p) == 0:
             return np.zeros(0, np.int64), np.zeros(0, np.int64)
         pi, pj = p[:, 0], p[:, 1]
         d2 = np.sum((x[pj] - x[pi]) ** 2, axis=1)
-        c = r[pi] + r[pj] + skin
+        c = hr[pi] + hr[pj]
         keep = d2 < c * c
         pi, pj = pi[keep], pj[keep]
         # query_pairs gives i < j; one argsort of the unique key i*n + j is the (i, j) order
         order = np.argsort(pi * n + pj)
         return np.ascontiguousarray(pi[order]), np.ascontiguousarray(pj[order])
+    wide = h > base
+    cut = 2.0 * (float(np.max(hr[~wide])) if not np.all(wide) else rmax + base)
     lo, hi = _bounds(x)
     span = np.maximum(hi - lo, cut)
     ncell = np.maximum(np.floor(span / cut).astype(np.int64), 1)
@@ -266,11 +373,15 @@ def build_pairs(x: np.ndarray, r: np.ndarray, skin: float, method: str) -> tuple
     while np.prod(ncell.astype(float)) > 8.0 * n + 64:
         ncell = np.maximum(ncell // 2, 1)
     inv = ncell / span
-    return _cell_pairs(dim, x, r, float(skin), lo, inv.astype(np.float64), ncell)
+    widx = np.flatnonzero(wide).astype(np.int64)
+    side = float(np.min(span / ncell))
+    kreach = np.ceil((hr[widx] + float(hr.max())) / side).astype(np.int64)
+    return _cell_pairs(dim, x, hr, wide.astype(np.uint8), widx, kreach, lo, inv.astype(np.float64), ncell)
 
 
-def wall_candidates(x: np.ndarray, r: np.ndarray, box: np.ndarray, skin: float) -> np.ndarray:
-    """Indices of particles within ``r + skin`` of any wall, sorted, int64."""
+def wall_candidates(x: np.ndarray, r: np.ndarray, box: np.ndarray, skin) -> np.ndarray:
+    """Indices of particles within ``r + skin`` of any wall, sorted, int64 (``skin``: a float,
+    or one margin per particle)."""
     near = np.zeros(len(r), bool)
     for a in range(x.shape[1]):
         near |= x[:, a] - box[a, 0] < r + skin

@@ -12,9 +12,10 @@ option                 default    meaning
 ``neighbour``          "cells"    Verlet list builder: numba ``"cells"`` or scipy ``"kdtree"`` (the cell
                                   list measured 2.5-4x faster at 2k-32k particles, 2D and
                                   3D; both give the same list)
-``skin``               0.1        Verlet skin as a fraction of the mean radius (speed only: the
-                                  results are bitwise the same for any skin; 0.1 measured
-                                  fastest of 0.1-0.3 in 3D, all equal in 2D)
+``skin``               0.1        Verlet skin as a fraction of the mean radius: the floor of the
+                                  base skin, which grows with a flow, and of the particles' own
+                                  half skins x2 (``state.DEMState._list_due``; speed only: the
+                                  results are bitwise the same for any skins)
 ``threads``            None       numba threads (None: 1 below 4000 particles, else numba's
                                   default, switched to 1 and back as measured step times say,
                                   see :mod:`.threads`); results are bitwise the same for any

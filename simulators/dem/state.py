@@ -35,6 +35,20 @@ DEEP_OVERLAP = 0.6
 #: Below this many particles the default is one thread (a parallel region costs microseconds).
 SERIAL_BELOW = 4000
 
+# Verlet-list policy (docs/dem.md, "Neighbours"); any choice here changes the speed only.
+#: At a list build the base half skin is set to what all but ``1 / WIDE_PER`` of the particles
+#: would move in ``BASE_STEPS`` steps at the speed they moved since the previous build (at
+#: least half the ``skin`` option, at most ``SKIN_MAX / 2`` mean radii); a particle that would
+#: move more than the base half skin in ``OWN_STEPS`` steps gets a half skin of its own, what it
+#: would move in ``OWN_STEPS`` (at most ``WIDE_MAX`` mean radii).
+BASE_STEPS = 100
+OWN_STEPS = 400
+WIDE_PER = 8
+SKIN_MAX = 1.0
+WIDE_MAX = 0.5
+#: A list older than this many steps is rebuilt when its skins are above the floor (the flow
+#: that raised them has stopped).
+STALE_STEPS = 1000
 
 @contextlib.contextmanager
 def _nthreads(n: int):
@@ -117,7 +131,17 @@ class DEMState:
         self.flags = np.zeros(2, np.int64)
         self.steps = 0
         self.rebuilds = 0
-        self.skin = float(opts["skin"]) * float(self.r.mean())
+        self.wall_refreshes = 0
+        self.built_at = 0
+        rm = float(self.r.mean())
+        #: the skin option (m): the floor of the base skin
+        self.skin0 = float(opts["skin"]) * rm
+        #: the base skin now (m; raised while everything moves, as in a compaction)
+        self.skin = self.skin0
+        self.skin_max = max(SKIN_MAX * rm, self.skin0)
+        self.wide_max = max(WIDE_MAX * rm, 0.5 * self.skin_max)
+        #: each particle's half skin (m): the base half skin, more for rattlers
+        self.h = np.full(self.n, 0.5 * self.skin)
         self.pi = np.zeros(0, np.int64)
         self.pj = np.zeros(0, np.int64)
         self.sh = np.zeros((K.layout(self.dim)[1], 0))
@@ -183,7 +207,8 @@ class DEMState:
 
     def _rebuild(self) -> None:
         # a contiguous copy of the positions: the builders are compiled for C-ordered arrays
-        ni, nj = build_pairs(np.ascontiguousarray(self.x), self.r, self.skin, self.opts["neighbour"])
+        x = np.ascontiguousarray(self.x)
+        ni, nj = build_pairs(x, self.r, self.skin, self.opts["neighbour"], self.h)
         self.sh = merge_history_rows(self.pi, self.pj, self.sh, ni, nj)
         self.pi, self.pj = ni, nj
         m = len(ni)
@@ -192,11 +217,52 @@ class DEMState:
         K.fill_radii(self.g, self.r, ni, nj)
         self.po = np.zeros((npo, m))
         self.istart, self.jstart, self.jidx = csr(self.n, ni, nj)
-        self.wcand = wall_candidates(self.x, self.r, self.box, self.skin)
+        self.lim2 = self.h * self.h
+        self.wskin = 0.5 * self.skin
+        self.wcand = wall_candidates(self.x, self.r, self.box, self.h + self.wskin)
         self.fw[:] = 0.0
-        self.x_ref = self.x.copy()
+        self.x_ref = x.copy()
         self.box_ref = self.box.copy()
         self.rebuilds += 1
+        self.built_at = self.steps
+        self.widest = max(getattr(self, "widest", 0.0), float(self.h.max()))
+
+    def _refresh_walls(self) -> None:
+        """New wall candidates at the current wall positions, the Verlet list kept.
+
+        A particle ``p`` not chosen is at least ``r_p + h_p + W + d_p`` from every wall, with
+        ``d_p`` its displacement since the list build and ``W`` the wall skin; until the next
+        refresh it moves at most ``d_p + h_p`` from here and a wall at most ``W``, so it
+        cannot touch one.
+        """
+        d = np.sqrt(np.sum((self.x - self.x_ref) ** 2, axis=1))
+        self.wcand = wall_candidates(self.x, self.r, self.box, self.h + self.wskin + d)
+        self.fw[:] = 0.0
+        self.box_ref = self.box.copy()
+        self.wall_refreshes += 1
+
+    def _list_due(self) -> None:
+        """Choose the skins of the next list from how the particles moved since the last one, and
+        build it (some particle has moved its half skin, or the list is stale).
+
+        With ``u_p`` the distance particle ``p`` moved since the last build over the steps taken,
+        the base half skin is the ``1 - 1/WIDE_PER`` quantile of ``u BASE_STEPS`` (clipped to
+        ``[skin / 2, SKIN_MAX / 2]`` with ``skin`` the option) and each particle's half skin is
+        ``u_p OWN_STEPS`` (clipped to ``[base, WIDE_MAX]``, and at least half its last one:
+        rattlers rest between kicks). In a jammed packing nearly every particle keeps the
+        floor and the few that move (rattlers, a region rearranging) get room of their own, so
+        they no longer force everyone's list to be rebuilt every few dozen steps; when the
+        whole assembly flows (a compaction) the base grows with the flow. The list only ever
+        holds more pairs than touch, so none of this changes a result.
+        """
+        d = np.sqrt(np.sum((self.x - self.x_ref) ** 2, axis=1))
+        u = d / max(self.steps - self.built_at, 1)
+        base = float(np.quantile(u, 1.0 - 1.0 / WIDE_PER)) * BASE_STEPS
+        base = min(max(base, 0.5 * self.skin0), 0.5 * self.skin_max)
+        self.skin = 2.0 * base
+        own = np.where(u * OWN_STEPS > base, u * OWN_STEPS, 0.0)
+        self.h = np.clip(np.maximum(own, 0.5 * self.h), base, self.wide_max)
+        self._rebuild()
 
     @property
     def shear(self) -> np.ndarray:
@@ -258,15 +324,20 @@ class DEMState:
                           self.fext, self.pi, self.pj, self.g, self.sh, self.po, self.istart, self.jstart, self.jidx, self.wcand, self.fw, self.box, self.box_ref,
                           self.x_ref, self.wall_mode, self.wall_target, self.wall_vel, self.kn, self.ks,
                           self.mu, self.kw, self.damping, float(self.opts["servo_gain"]), self.vmax,
-                          0.5 * self.skin, self.vlim, self.fnet, self.wforce, self.wcount, self.area,
+                          self.wskin, self.lim2, self.vlim, self.fnet, self.wforce, self.wcount, self.area,
                           self.box_at_force, self.flags)
             left -= done
             self.steps += done
             if self.flags[1]:
                 self._blowup("a particle moved more than a tenth of its radius in one step "
                              "(or its velocity is NaN)")
-            if self.flags[0]:
-                self._rebuild()
+            if self.flags[0] == K.ST_WALLS:
+                self._refresh_walls()
+            elif self.flags[0] == K.ST_REBUILD:
+                self._list_due()
+        if self.steps - self.built_at > STALE_STEPS and np.any(self.h > 0.5 * self.skin0):
+            # the flow that raised the skins is over: a list of fewer pairs is faster
+            self._list_due()
 
     @property
     def vmax(self) -> float:

@@ -61,3 +61,23 @@ def test_cell_list_edge_cases_equal_brute_force(dim, case):
         r = np.array([0.05, 0.06])
     i, j = build_pairs(x, r, 0.01, "cells")
     assert np.array_equal(np.stack([i, j], 1), brute(x, r, 0.01))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("method", ["cells", "kdtree"])
+def test_per_particle_half_skins_equal_brute_force(dim, method):
+    """A tenth of the particles with half skins of their own, up to 3x the largest radius (they
+    scan more cells than their neighbours): pairs within ``r_i + r_j + h_i + h_j``, sorted."""
+    rng = np.random.default_rng(10 + dim)
+    n, skin = 500, 0.01
+    x = rng.uniform(0, 2.0, (n, dim))
+    r = rng.uniform(0.03, 0.09, n)
+    h = np.full(n, 0.5 * skin)
+    wide = rng.random(n) < 0.1
+    h[wide] = rng.uniform(0.002, 0.27, int(wide.sum()))  # some below the base: the base wins
+    i, j = build_pairs(x, r, skin, method, h)
+    hr = r + np.maximum(h, 0.5 * skin)
+    d2 = np.sum((x[:, None] - x[None]) ** 2, axis=-1)
+    ref = np.argwhere(np.triu(d2 < (hr[:, None] + hr[None]) ** 2, 1))
+    assert len(ref) > n // 2 and np.count_nonzero(wide[ref].any(axis=1)) > 50
+    assert np.array_equal(np.stack([i, j], 1), ref)

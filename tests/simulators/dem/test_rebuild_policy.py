@@ -1,0 +1,110 @@
+"""The Verlet-list policy (per-particle half skins, adaptive base skin, wall candidates refreshed
+apart) never misses a contact, and changes no result.
+
+A small compacted packing is disturbed so that every part of the policy acts: a few particles
+are pushed through it by constant external forces (they drift like rattlers, far beyond any skin),
+others are kicked, and the walls are servoed to three times the packing's stress (they move, so
+the wall candidates are refreshed). At every step the pairs that touch, found by a fresh brute-force
+search, must be in the list the next step uses, and the particles touching a wall among its wall
+candidates (also with the walls alone moving); and the trajectory must be bitwise the one of a reference that builds a fresh list
+of (nearly) zero skin before every step.
+"""
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from simulators.dem import _kernels as K
+from simulators.dem.options import resolve
+from simulators.dem.generate import random_assembly
+from simulators.dem.simulator import NumbaDEM
+from simulators.dem.state import DEMState
+from simulators.packing import Material
+from simulators.spec import PackingSpec, RadiusSpec
+
+STEPS = 600
+
+
+def _packing(dim):
+    r = 0.1 if dim == 2 else 0.25
+    spec = PackingSpec(dim=dim, n=200 if dim == 2 else 250, radius=RadiusSpec("uniform", 0.8 * r, 1.2 * r),
+                       seed=3, material=Material(kn=1e8, ks=5e7, friction=0.3), stress_tolerance=0.05,
+                       unbalanced_tolerance=1e-2, options={"threads": 1})
+    return NumbaDEM().make_packing(spec)
+
+
+def _disturbed(p, opts):
+    st = DEMState.from_packing(p, p.material, resolve(opts))
+    rng = np.random.default_rng(5)
+    push = rng.choice(p.n, 6, replace=False)
+    fmean = float(np.mean(st.fnp[st.fnp > 0]))
+    st.fext[push] = rng.normal(size=(6, st.dim)) * 4.0 * fmean
+    kick = rng.choice(p.n, 10, replace=False)
+    st.v[kick] += rng.normal(size=(10, st.dim)) * 0.02 * float(st.r.mean()) / st.dt
+    st.wall_mode[:] = K.WALL_SERVO
+    st.wall_target[:] = 3.0 * p.stress
+    return st
+
+
+def _touching(x, r):
+    tree = cKDTree(x)
+    p = tree.query_pairs(2.0 * float(r.max()), output_type="ndarray")
+    d2 = np.sum((x[p[:, 1]] - x[p[:, 0]]) ** 2, axis=1)
+    p = p[d2 < (r[p[:, 0]] + r[p[:, 1]]) ** 2]
+    return set(map(tuple, np.sort(p, axis=1).tolist()))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_no_contact_missed_and_bitwise_equal_to_fresh_lists(dim):
+    p = _packing(dim)
+    st = _disturbed(p, {"threads": 1})
+    ref = _disturbed(p, {"threads": 1, "skin": 1e-3})
+    moved = np.zeros(p.n)
+    for _ in range(STEPS):
+        ref.rebuild()  # a fresh search before every step
+        ref.run(1)
+        st.run(1)
+        x = st.x
+        listed = set(zip(st.pi.tolist(), st.pj.tolist()))
+        assert _touching(x, st.r) <= listed
+        if np.max(np.abs(st.box - st.box_ref)) < st.wskin:  # else the next step refreshes them first
+            near = np.zeros(p.n, bool)
+            for a in range(dim):
+                near |= (x[:, a] - st.box[a, 0] < st.r) | (st.box[a, 1] - x[:, a] < st.r)
+            assert np.all(np.isin(np.flatnonzero(near), st.wcand))
+        moved = np.maximum(moved, np.linalg.norm(x - p.positions, axis=1))
+    assert np.array_equal(st.P, ref.P)  # positions, velocities, spins: bitwise
+    assert np.array_equal(st.fnet, ref.fnet) and np.array_equal(st.box, ref.box)
+    # the policy really acted: particles drifted many base skins, the list was rebuilt far less
+    # often than every step, and some particles had half skins of their own
+    base = 0.5 * st.skin0
+    assert np.max(moved) > 8 * base
+    assert 1 < st.rebuilds < STEPS // 10
+    assert st.widest > base
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_walls_moving_alone_refresh_their_candidates(dim):
+    """Walls moving at constant speed about a loose cloud at rest: drawn back, they refresh the
+    wall candidates and no Verlet list is rebuilt; closing in again until they push particles,
+    every particle a wall reaches is a candidate by then."""
+    r = 0.1 if dim == 2 else 0.25
+    spec = PackingSpec(dim=dim, n=200, radius=RadiusSpec("uniform", 0.8 * r, 1.2 * r), seed=4)
+    x, rad, box = random_assembly(spec)
+    st = DEMState(x, rad, box, spec.material, resolve({"threads": 1}))
+    st.wall_mode[:] = K.WALL_VELOCITY
+    speed = 0.02 * st.skin0 / st.dt  # a base skin in 50 steps
+    st.wall_vel[:] = -speed
+    st.run(300)
+    assert st.wall_refreshes >= 10 and st.rebuilds == 1
+    st.wall_vel[:] = speed
+    touched = 0
+    for _ in range(900):
+        st.run(1)
+        if np.max(np.abs(st.box - st.box_ref)) < st.wskin:
+            near = np.zeros(st.n, bool)
+            for a in range(dim):
+                near |= (st.x[:, a] - st.box[a, 0] < st.r) | (st.box[a, 1] - st.x[:, a] < st.r)
+            assert np.all(np.isin(np.flatnonzero(near), st.wcand))
+            touched = max(touched, int(np.count_nonzero(near)))
+    assert touched > 3  # the walls reached particles
