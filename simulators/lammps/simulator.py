@@ -121,9 +121,10 @@ class LammpsDEM(Simulator):
     dims = (2, 3)
     tests = TESTS
     can_pack = True
-    #: measured: 185 MB resident per rank for 1e5 spheres on 2 ranks (docs/lammps.md); the
-    #: python parent and the worker's own state on top
-    bytes_per_particle = {2: 2500.0, 3: 4000.0}
+    #: measured: 0.23 GiB peak resident on the larger of 2 ranks for 1e5 spheres, both tests
+    #: (``benchmarks/bench_lammps.py --big``, docs/lammps.md), about 5 kB per sphere over both
+    #: ranks; the python parent on top
+    bytes_per_particle = {2: 3000.0, 3: 5000.0}
     base_bytes = 0.5 * 2**30
 
     @classmethod

@@ -70,16 +70,29 @@ def test_rate_dependence_is_numba_s_and_quasi_static(packing2d, lammps2d):
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_one_and_two_ranks_agree(dim, packing2d, packing3d, lammps2d, lammps3d):
-    """1 against 2 MPI ranks on the same packing: rounding only, amplified by the dynamics.
+    """1 against 2 MPI ranks on the same packing differ by rounding only, amplified by the dynamics.
 
-    Measured: E 9e-5 / 3e-5 and nu 6e-4 / 5e-5 apart (2D / 3D); the same packing on one rank
-    with positions perturbed by 1e-14 moves E by 4e-5 / 1.6e-4 and nu by 4e-4 / 1.2e-3, so the
-    rank count changes nothing but rounding. (On a lattice, nothing chaotic, they agree to 1e-9:
-    test_physics.)
+    The rank count changes only the order of floating-point sums (forces over neighbours, wall
+    forces over ranks). These dynamic tests amplify rounding: the same packing on one rank, with
+    every position changed by 1e-14 (relative), moves the figures by as much as the rank count
+    does. Measured on these packings (2D / 3D): ranks E 1.4e-4 / 3.1e-4, nu 1e-4 / 1.5e-3 apart;
+    the 1e-14 twin E 4e-5 / 1.6e-4, nu 4e-4 / 1.2e-3; numba's own 1e-14 twin E 2.6e-4 / 3.0e-4,
+    nu 1.8e-3 / 9.5e-4. So the issue's 1e-4 holds where nothing is chaotic (the lattice on two
+    ranks, to 1e-9: test_physics) and here only down to the dynamics' own rounding floor, which
+    this test measures alongside: nu, read off two slopes through Eq. 26/27, carries about 5x the
+    fixed-lateral slope's noise (docs/lammps.md, "Ranks and rounding").
     """
     p, one = (packing2d, lammps2d) if dim == 2 else (packing3d, lammps3d)
     two = measure_elastic(LammpsDEM(), p, PARAMS.replace(options={"ranks": 2}))
     assert two.constant.extra["ranks"] == 2
-    assert two.E == pytest.approx(one.E, rel=1e-3)
-    assert two.nu == pytest.approx(one.nu, rel=3e-3)
     assert two.stats.n_contacts == pytest.approx(one.stats.n_contacts, abs=2)
+    rng = np.random.default_rng(dim)
+    twin = measure_elastic(LammpsDEM(), p.replace(positions=p.positions * (1 + 1e-14 * rng.standard_normal(p.positions.shape))),
+                           PARAMS)
+    ranks = np.abs([two.E / one.E - 1, two.nu / one.nu - 1])
+    floor = np.abs([twin.E / one.E - 1, twin.nu / one.nu - 1])
+    # the floor is real: 1e-14 in, at least 1e-7 out (measured 4e-5 .. 1.2e-3) ...
+    assert floor.max() > 1e-7
+    # ... and the rank count moves E and nu within the floor's order: E 1e-3, nu 3e-3 at most
+    assert ranks[0] < 1e-3 and ranks[1] < 3e-3
+    assert ranks.max() < 10 * floor.max() + 1e-4
