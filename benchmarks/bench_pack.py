@@ -4,7 +4,7 @@ Prints one line per case, with the CPU named.
 
 Cases
 -----
-* ``pack``: ``stiffcal pack --dim 3 --n N`` as the command line makes it (monodisperse spheres
+* ``pack``: ``stiffcal pack --dim 3 --n N [--option compaction=affine]`` as the command line makes it (monodisperse spheres
   r = 0.1 m, initial friction 0.1, Kn = 1e8, Ks = 5e7, 1 MPa, seed 1, the default equilibrium
   criteria: every wall stress within 1%, unbalanced-force ratio below 1e-3) for each N: wall
   time, of which the random sequential addition, steps, Verlet-list builds and wall-candidate
@@ -15,9 +15,9 @@ Cases
   re-equilibration, the engine's defaults, Kn = 1e8, Ks = 5e7) of the largest packing: wall
   time, steps, list builds and the peak resident memory of that process.
 
-Usage: ``nice -n 5 python benchmarks/bench_pack.py [--sizes 10000,30000,100000] [--test]
-[--threads 2] [--keep DIR]`` (``--keep``: write each packing as ``DIR/pack_N.npz``; the test reuses
-the largest one from there if it exists). The machine is shared: absolute times are noisy.
+Usage: ``nice -n 5 python benchmarks/bench_pack.py [--sizes 10000,30000,100000] [--compaction
+affine] [--test] [--threads 2] [--keep DIR]`` (``--keep``: write each packing as
+``DIR/pack_COMPACTION_N.npz``; the test reuses the largest one from there if it exists). The machine is shared: absolute times are noisy.
 """
 
 from __future__ import annotations
@@ -49,11 +49,13 @@ def _peak_gib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
 
 
-def _spec(n: int, threads: int | None):
+def _spec(n: int, threads: int | None, compaction: str = "walls"):
     from simulators.packing import Material
     from simulators.spec import PackingSpec
 
-    opts = {} if threads is None else {"threads": threads}
+    opts = {"compaction": compaction}
+    if threads is not None:
+        opts["threads"] = threads
     return PackingSpec(dim=3, n=n, material=Material(kn=1e8, ks=5e7, friction=0.1), stress=1e6, seed=1,
                        options=opts)
 
@@ -73,12 +75,12 @@ def _states():
     return made
 
 
-def one_pack(n: int, threads: int | None, keep: str | None) -> dict:
+def one_pack(n: int, threads: int | None, keep: str | None, compaction: str) -> dict:
     from simulators.dem import generate
     from simulators.dem.simulator import NumbaDEM
 
     made = _states()
-    spec = _spec(n, threads)
+    spec = _spec(n, threads, compaction)
     t = time.perf_counter()
     generate.random_assembly(spec)
     t_rsa = time.perf_counter() - t
@@ -88,25 +90,23 @@ def one_pack(n: int, threads: int | None, keep: str | None) -> dict:
     st = made[-1]
     if keep:
         os.makedirs(keep, exist_ok=True)
-        p.save(os.path.join(keep, f"pack_{n}.npz"))
+        p.save(os.path.join(keep, f"pack_{compaction}_{n}.npz"))
     return {"n": n, "seconds": total, "rsa": t_rsa, "steps": int(p.meta["steps"]), "builds": st.rebuilds,
             "refreshes": st.wall_refreshes, "skin": st.skin / st.skin0, "porosity": float(p.porosity),
             "threads": st.threads, "peak_gib": _peak_gib()}
 
 
-def one_test(n: int, threads: int | None, keep: str | None) -> dict:
+def one_test(n: int, threads: int | None, keep: str | None, compaction: str) -> dict:
     from simulators.dem.simulator import NumbaDEM
     from simulators.io.npz import read_npz
     from simulators.measure import measure_elastic
     from simulators.spec import TestParams
 
-    path = os.path.join(keep, f"pack_{n}.npz") if keep else None
+    path = os.path.join(keep, f"pack_{compaction}_{n}.npz") if keep else None
     if path and os.path.exists(path):
         p = read_npz(path)
     else:
-        from simulators.dem.simulator import NumbaDEM as _N
-
-        p = _N().make_packing(_spec(n, threads))
+        p = NumbaDEM().make_packing(_spec(n, threads, compaction))
     made = _states()
     opts = {} if threads is None else {"threads": threads}
     t = time.perf_counter()
@@ -117,8 +117,8 @@ def one_test(n: int, threads: int | None, keep: str | None) -> dict:
             "peak_gib": _peak_gib()}
 
 
-def _child(kind: str, n: int, threads: int | None, keep: str | None) -> dict:
-    cmd = [sys.executable, os.path.abspath(__file__), "--child", kind, "--sizes", str(n)]
+def _child(kind: str, n: int, threads: int | None, keep: str | None, compaction: str) -> dict:
+    cmd = [sys.executable, os.path.abspath(__file__), "--child", kind, "--sizes", str(n), "--compaction", compaction]
     if threads is not None:
         cmd += ["--threads", str(threads)]
     if keep:
@@ -132,20 +132,22 @@ def main() -> None:
     ap.add_argument("--sizes", default="10000,30000,100000", help="comma-separated N")
     ap.add_argument("--test", action="store_true", help="also both dynamic tests of the largest packing")
     ap.add_argument("--threads", type=int, help="numba threads (default: the engine's choice)")
-    ap.add_argument("--keep", help="directory for the packings (pack_N.npz)")
+    ap.add_argument("--keep", help="directory for the packings (pack_COMPACTION_N.npz)")
+    ap.add_argument("--compaction", default="walls", choices=("walls", "affine"),
+                    help="the engine's compaction option (default walls, as stiffcal pack)")
     ap.add_argument("--child", choices=("pack", "test"), help=argparse.SUPPRESS)
     args = ap.parse_args()
     ns = [int(v) for v in args.sizes.split(",")]
     if args.child:
         fn = one_pack if args.child == "pack" else one_test
-        print(json.dumps(fn(ns[0], args.threads, args.keep)))
+        print(json.dumps(fn(ns[0], args.threads, args.keep, args.compaction)))
         return
     print(f"{cpu_model()}; {os.cpu_count()} cores; load average {os.getloadavg()[0]:.1f} at start", flush=True)
     rows = []
     for n in ns:
-        r = _child("pack", n, args.threads, args.keep)
+        r = _child("pack", n, args.threads, args.keep, args.compaction)
         rows.append(r)
-        print(f"pack   3D N {n:7d}: {r['seconds']:7.1f} s (random addition {r['rsa']:.1f} s), {r['steps']} steps, "
+        print(f"pack   3D N {n:7d} ({args.compaction}): {r['seconds']:7.1f} s (random addition {r['rsa']:.1f} s), {r['steps']} steps, "
               f"{r['builds']} list builds, {r['refreshes']} wall-candidate refreshes, final base skin "
               f"{r['skin']:.2f} x the option, porosity {r['porosity']:.4f}, {r['threads']} threads at the end, "
               f"peak RSS {r['peak_gib']:.2f} GiB", flush=True)
@@ -158,7 +160,7 @@ def main() -> None:
               f"predicted {est:.0f} s ({est / 60:.0f} min)", flush=True)
     if args.test:
         n = ns[-1]
-        r = _child("test", n, args.threads, args.keep)
+        r = _child("test", n, args.threads, args.keep, args.compaction)
         print(f"test   3D N {n:7d}: both dynamic tests {r['seconds']:.1f} s ({r['steps']} steps, {r['builds']} list "
               f"builds), peak RSS {r['peak_gib']:.2f} GiB; E {r['E']:.4g} Pa, nu {r['nu']:.4f}", flush=True)
 

@@ -525,11 +525,24 @@ def _move_walls(dim, dt, box, wall_mode, wall_target, wall_vel, wforce, wcount, 
             box[a, 1] -= u * dt
 
 
+@njit(cache=True, parallel=True)
+def _affine(P, dim, old, box):
+    """Map every position homothetically from the walls ``old`` (dim, 2) to the walls ``box``."""
+    for p in prange(P.shape[0]):
+        for a in range(dim):
+            f = (box[a, 1] - box[a, 0]) / (old[a, 1] - old[a, 0])
+            P[p, a] = box[a, 0] + (P[p, a] - old[a, 0]) * f
+
+
 @njit(cache=True)
 def _run(nsteps, dim, dt, P, r, minv, iinv, fext, pi, pj, g, sh, po,
          istart, jstart, jidx, wcand, fw, box, box_ref, x_ref, wall_mode, wall_target, wall_vel, kn, ks, mu,
-         kw, damping, gain, vmax, wall_skin, lim2, vlim, fnet, wforce, wcount, area, box_at_force, flags):
+         kw, damping, gain, vmax, wall_skin, lim2, vlim, fnet, wforce, wcount, area, box_at_force, flags,
+         affine=False):
     """Advance up to ``nsteps`` steps; stop early when a list is due or on blow-up.
+
+    ``affine``: after the walls move, every particle is carried with them homothetically (the
+    affine first stage of a compaction, :func:`.procedures.compact`).
 
     Returns the number of steps done. ``flags[0]``: 1 when the Verlet list is due (a particle
     ``p`` moved more than its half skin ``sqrt(lim2[p])`` since the build), 2 when only the wall
@@ -540,6 +553,7 @@ def _run(nsteps, dim, dt, P, r, minv, iinv, fext, pi, pj, g, sh, po,
     flags[0] = 0
     flags[1] = 0
     done = 0
+    old = box.copy()
     for _ in range(nsteps):
         wmove = 0.0
         for a in range(dim):
@@ -557,7 +571,11 @@ def _run(nsteps, dim, dt, P, r, minv, iinv, fext, pi, pj, g, sh, po,
             box_at_force[a, 1] = box[a, 1]
         _integrate(dim, dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
                    x_ref, lim2, vlim, fnet, flags)
+        if affine:
+            old[:] = box
         _move_walls(dim, dt, box, wall_mode, wall_target, wall_vel, wforce, wcount, kw, gain, vmax, area)
+        if affine:
+            _affine(P, dim, old, box)
         done += 1
         if flags[1] != 0 or flags[0] != 0:
             break

@@ -16,6 +16,10 @@ option                 default    meaning
                                   base skin, which grows with a flow, and of the particles' own
                                   half skins x2 (``state.DEMState._list_due``; speed only: the
                                   results are bitwise the same for any skins)
+``compaction``         "walls"    how ``make_packing`` compacts: ``"walls"`` (the servo walls push
+                                  the cloud in) or ``"affine"`` (first the particles are carried
+                                  with the walls, so the whole cloud densifies at once; then the
+                                  walls alone: :func:`.procedures.compact`; faster for large N)
 ``threads``            None       numba threads (None: 1 below 4000 particles, else numba's
                                   default, switched to 1 and back as measured step times say,
                                   see :mod:`.threads`); results are bitwise the same for any
@@ -52,6 +56,7 @@ DEFAULTS: dict[str, Any] = {
     "mass_scale": 1.0,
     "neighbour": "cells",
     "skin": 0.1,
+    "compaction": "walls",
     "threads": None,
     "servo_gain": 0.5,
     "servo_vmax": 0.01,
@@ -102,6 +107,8 @@ def resolve(options: Mapping[str, Any] | None) -> dict[str, Any]:
     if opts["neighbour"] not in ("cells", "kdtree"):
         raise SetupError(f"neighbour = {opts['neighbour']!r} is unknown; valid: cells, kdtree")
     check_range("skin", opts["skin"], 1e-3, 2.0)
+    if opts["compaction"] not in ("walls", "affine"):
+        raise SetupError(f"compaction = {opts['compaction']!r} is unknown; valid: walls, affine")
     if opts["threads"] is not None:
         check_range("threads", opts["threads"], 1, 1024)
         opts["threads"] = int(opts["threads"])

@@ -77,6 +77,35 @@ def equilibrate(state: DEMState, stress: float, stress_tol: float, unbalanced_to
         "raise the step budget (max_steps / eq_max_steps) or loosen the tolerances")
 
 
+def compact(state: DEMState, stress: float, stress_tol: float, unbalanced_tol: float, max_steps: int,
+            check_every: int, method: str, progress: ProgressFn | None = None) -> int:
+    """Compact a loose cloud to ``stress`` (:func:`equilibrate` at its tolerances); return the steps.
+
+    ``method="walls"``: the servo walls alone push the cloud in, so the compaction proceeds
+    from the walls into the bulk (steps grow with the box side). ``method="affine"``: first the
+    particles are carried homothetically with the walls (their speed cap raised to keep the
+    speed at which neighbours approach at ``servo_vmax``), so the whole cloud densifies at once,
+    until the wall stresses are within ``AFFINE_STRESS_TOL`` and the unbalanced-force ratio
+    below ``AFFINE_UNBALANCED``; then the walls alone, to the tolerances.
+    """
+    done = 0
+    if method == "affine":
+        state.affine = True
+        try:
+            done = equilibrate(state, stress, max(stress_tol, AFFINE_STRESS_TOL),
+                               max(unbalanced_tol, AFFINE_UNBALANCED), max_steps, check_every,
+                               "compaction (affine)", progress)
+        finally:
+            state.affine = False
+    return done + equilibrate(state, stress, stress_tol, unbalanced_tol, max_steps - done, check_every,
+                              "compaction", progress)
+
+
+#: The affine stage of :func:`compact` ends at these tolerances.
+AFFINE_STRESS_TOL = 0.05
+AFFINE_UNBALANCED = 0.05
+
+
 def ramp_stiffness(state: DEMState, target, stress: float, ramp_time: float, stage: str,
                    progress: ProgressFn | None = None, stress_from: float | None = None) -> int:
     """Change Kn, Kw (and the wall stress) quasi-statically to ``target``'s, walls servo-held.

@@ -61,9 +61,9 @@ class NumbaDEM(Simulator):
         t0 = time.perf_counter()
         x, r, box = generate.random_assembly(spec)
         state = DEMState(x, r, box, spec.material, opts)
-        steps = procedures.equilibrate(
+        steps = procedures.compact(
             state, spec.stress, spec.stress_tolerance, spec.unbalanced_tolerance, spec.max_steps,
-            opts["check_every"], "compaction", progress)
+            opts["check_every"], opts["compaction"], progress)
         ub, ke = state.balance()
         meta = {"engine": self.name, "engine_version": self.version, "seed": int(spec.seed),
                 "initial_friction": float(spec.material.friction), "steps": int(steps),

@@ -130,6 +130,8 @@ class DEMState:
         self.box_at_force = self.box.copy()
         self.flags = np.zeros(2, np.int64)
         self.steps = 0
+        #: carry the particles with the walls (the affine stage of a compaction)
+        self.affine = False
         self.rebuilds = 0
         self.wall_refreshes = 0
         self.built_at = 0
@@ -325,7 +327,7 @@ class DEMState:
                           self.x_ref, self.wall_mode, self.wall_target, self.wall_vel, self.kn, self.ks,
                           self.mu, self.kw, self.damping, float(self.opts["servo_gain"]), self.vmax,
                           self.wskin, self.lim2, self.vlim, self.fnet, self.wforce, self.wcount, self.area,
-                          self.box_at_force, self.flags)
+                          self.box_at_force, self.flags, self.affine)
             left -= done
             self.steps += done
             if self.flags[1]:
@@ -341,8 +343,12 @@ class DEMState:
 
     @property
     def vmax(self) -> float:
-        """Largest servo wall speed, m/s."""
-        return float(self.opts["servo_vmax"]) * float(self.r.mean()) / self.t_contact
+        """Largest servo wall speed, m/s (in the affine stage: the speed at which neighbours
+        approach each other, so the walls go faster by the box side over a diameter / 2)."""
+        v = float(self.opts["servo_vmax"]) * float(self.r.mean()) / self.t_contact
+        if self.affine:
+            v *= max(float(np.max(self.box[:, 1] - self.box[:, 0])) / (4.0 * float(self.r.mean())), 1.0)
+        return v
 
     def _check_box(self) -> None:
         if not np.all(np.isfinite(self.x)) or not np.all(np.isfinite(self.box)):
