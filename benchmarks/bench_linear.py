@@ -1,52 +1,76 @@
-"""Time of the linear engine per packing (both tests: constant stress and fixed lateral walls).
+"""Time and memory of the linear engine per packing (both tests: constant stress, fixed lateral).
 
 Packings are generated quickly: a polydisperse hexagonal (2D) or FCC (3D) lattice squeezed
 between walls, with radii spread so that only part of the lattice contacts overlap
 (coordination about 5 in 2D and 8 in 3D, above that of random frictional packings, so the
 timings are on the safe side). With ``--dem`` the paper-sized packings (1833 discs, 4369
-spheres) are also compacted by the numba engine and timed (compaction not included).
+spheres) are also compacted by the numba engine and timed (compaction not included);
+``--packing`` times saved packings (e.g. a ``stiffcal pack --dim 3 --n 100000`` one).
 
-One line of figures per case::
+Every case runs in a fresh subprocess, so its peak memory (``ru_maxrss``: the whole process,
+Python and libraries included, packing generation included) is its own. One line per case: N,
+unknowns, solver, CG iterations of each test, AMG setup seconds, solve seconds of both tests,
+the rest (network, stability filter, assembly, post-processing), the whole call, the peak
+memory, E and nu; the first line names the CPU (``/proc/cpuinfo`` model name) and the load::
 
-    python benchmarks/bench_linear.py                 # 2k, 8k, 32k in 2D and 3D, solver auto
-    python benchmarks/bench_linear.py --solvers splu spsolve splu-colamd --sizes 2000 8000
-    python benchmarks/bench_linear.py --dem --sizes   # paper-sized numba packings only
-    python benchmarks/bench_linear.py --sizes --packing a.npz b.npz   # saved packings
+    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_linear.py          # 2k..1e6, 2D and 3D, auto
+    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_linear.py --sizes 2000 8000 32000 \\
+        --solvers splu cg amg                                           # solver comparison
+    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_linear.py --dem --sizes   # paper-sized numba packings
+    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_linear.py --sizes --packing /tmp/p100k.npz
 
-Run with ``OPENBLAS_NUM_THREADS=1`` on a shared machine (threaded BLAS slows CG down there).
+Run with ``OPENBLAS_NUM_THREADS=1`` on a shared machine (threaded BLAS slows CG down there) and
+under ``nice``. Direct solvers are skipped on large 3D systems (``--max-direct-3d``: SuperLU's
+fill-in takes minutes from 8k spheres) and Jacobi-CG above ``--max-cg`` particles (its
+iterations grow like N^(1/3); minutes at 1e6).
 """
 
 from __future__ import annotations
 
 import argparse
-import itertools
+import json
+import os
+import resource
+import subprocess
+import sys
 import time
 
 import numpy as np
 
-from simulators.linear.simulator import LinearResponse
-from simulators.measure import measure_elastic
-from simulators.io import load_packing
-from simulators.packing import Material, Packing
-from simulators.spec import TestParams
-
 KN, KS = 1e8, 5e7
 
+#: Default sizes: 2k to 1e6.
+SIZES = [2000, 8000, 32000, 100000, 320000, 1000000]
 
-def lattice_packing(dim: int, n: int, seed: int = 1, r: float = 1e-3) -> Packing:
-    """About ``n`` particles on a squeezed, polydisperse hex / FCC lattice between walls."""
+
+def lattice_packing(dim: int, n: int, seed: int = 1, r: float = 1e-3):
+    """About ``n`` particles on a squeezed, polydisperse hex / FCC lattice between walls.
+
+    Parameters
+    ----------
+    dim : {2, 3}
+    n : int
+        Target number of particles (2D: the nearest square ``m^2``; 3D: ``4 m^3``).
+    seed : int
+    r : float
+        Mean radius, m.
+    """
+    from simulators.packing import Material, Packing
+
     rng = np.random.default_rng(seed)
     squeeze, spread = 2e-3, (4e-3 if dim == 2 else 6e-3)
     a = 2 * r * (1 - squeeze)
     if dim == 2:
         m = int(round(np.sqrt(n)))
-        pts = [[(i + 0.5 * (j % 2)) * a, j * a * np.sqrt(3) / 2] for i, j in itertools.product(range(m), repeat=2)]
+        i, j = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")
+        x = np.stack([(i + 0.5 * (j % 2)) * a, j * a * np.sqrt(3) / 2], axis=-1).reshape(-1, 2)
     else:
         c = a * np.sqrt(2)
         m = max(1, int(round((n / 4) ** (1 / 3))))
         basis = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
-        pts = [(np.array(g) + b) * c for g in itertools.product(range(m), repeat=3) for b in basis]
-    x = np.array(pts, float)
+        g = np.stack(np.meshgrid(*[np.arange(m)] * 3, indexing="ij"), axis=-1).reshape(-1, 1, 3)
+        x = ((g + basis[None]) * c).reshape(-1, 3)
+    x = x.astype(float)
     x += rng.normal(0, 0.05 * squeeze * r, x.shape)
     rad = r * (1 + spread * rng.uniform(-1, 1, len(x)))
     gap = r * (1 - 2 * squeeze)
@@ -54,8 +78,9 @@ def lattice_packing(dim: int, n: int, seed: int = 1, r: float = 1e-3) -> Packing
     return Packing(x, rad, box, Material(kn=KN, ks=KS), stress=1e6, meta={"source": "lattice"})
 
 
-def dem_packing(dim: int, n: int) -> Packing:
+def dem_packing(dim: int, n: int):
     from simulators.dem.simulator import NumbaDEM
+    from simulators.packing import Material
     from simulators.spec import PackingSpec, RadiusSpec
 
     spec = PackingSpec(dim=dim, n=n, radius=RadiusSpec("uniform", 0.08, 0.12), seed=1,  # paper-like
@@ -63,46 +88,117 @@ def dem_packing(dim: int, n: int) -> Packing:
     return NumbaDEM().make_packing(spec)
 
 
-def run(p: Packing, solver: str, label: str) -> None:
+def cpu_name() -> str:
+    """The CPU's model name (``/proc/cpuinfo``) and core count."""
+    name = "unknown CPU"
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    name = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return f"{name}, {os.cpu_count()} cores"
+
+
+def _warm_up(dim: int) -> None:
+    """Imports, pyamg, and the compiled contact kernel, on a tiny lattice (not timed)."""
+    from simulators.linear import blocks
+    from simulators.linear.network import network_from_packing
+    from simulators.linear.stability import held_subset
+
+    net = network_from_packing(lattice_packing(dim, 200))
+    h = held_subset(net, KN, KS, KN)
+    blocks.contact_blocks(blocks.chunk_network(net, np.flatnonzero(h.contacts)), KN, KS, h.rot_basis,
+                          True, compiled=True)
+
+
+def one(kind: str, dim: int, n: int, solver: str, path: str | None) -> dict:
+    """Both tests of one packing in this process; the figures as a dict."""
+    from simulators.io import load_packing
+    from simulators.linear.simulator import LinearResponse
+    from simulators.measure import measure_elastic
+    from simulators.spec import TestParams
+
+    if kind == "file":
+        p = load_packing(path)
+    elif kind == "numba":
+        p = dem_packing(dim, n)
+    else:
+        p = lattice_packing(dim, n)
+    _warm_up(p.dim)
     sim = LinearResponse()
-    params = TestParams(kn=KN, ks=KS, options={"solver": solver})
-    sim.run_test(p.replace(), "fixed_lateral", params)  # warm-up on a copy (the memo must miss)
+    params = TestParams(kn=float(p.material.kn), ks=float(p.material.ks), options={"solver": solver})
     t0 = time.perf_counter()
     r = measure_elastic(sim, p, params, "intrinsic" if p.dim == 2 else "3d")
     dt = time.perf_counter() - t0
     c, f = r.constant.extra, r.fixed.extra
-    print(f"{label:8s} dim={p.dim} N={p.n:6d} contacts={c['contacts_used']:7d} unknowns={c['unknowns']:7d} "
-          f"removed={c['removed_particles']:5d} solver={solver + ('=' + c['solver'] if solver == 'auto' else ''):11s} solve={c['solve_seconds'] + f['solve_seconds']:7.3f}s "
-          f"per_packing={dt:7.3f}s E={r.E:.5g} nu={r.nu:.4f}", flush=True)
+    setup = c["setup_seconds"] + f["setup_seconds"]
+    solve = c["solve_seconds"] + f["solve_seconds"]
+    return {"label": kind, "dim": p.dim, "N": p.n, "contacts": c["contacts_used"], "unknowns": c["unknowns"],
+            "removed": c["removed_particles"], "solver": solver, "method": c["solver"],
+            "it_constant": c["iterations"], "it_fixed": f["iterations"], "setup": setup, "solve": solve,
+            "rest": dt - setup - solve, "total": dt,
+            "peak_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
+            "E": r.E, "nu": r.nu, "slope_constant": r.slope_constant, "slope_fixed": r.slope_fixed}
+
+
+def line(d: dict) -> str:
+    solver = d["solver"] + ("=" + d["method"] if d["solver"] == "auto" else "")
+    return (f"{d['label']:7s} dim={d['dim']} N={d['N']:8d} contacts={d['contacts']:8d} unknowns={d['unknowns']:8d} "
+            f"solver={solver:9s} iterations={d['it_constant']:4d}+{d['it_fixed']:<4d} setup={d['setup']:7.2f}s "
+            f"solve={d['solve']:7.2f}s rest={d['rest']:7.2f}s total={d['total']:7.2f}s "
+            f"peak={d['peak_gb']:5.2f}GiB E={d['E']:.6g} nu={d['nu']:.5f}")
+
+
+def run(kind: str, dim: int, n: int, solver: str, path: str | None = None) -> None:
+    """One case in a fresh subprocess; print its line (or why it failed)."""
+    cmd = [sys.executable, __file__, "--one", json.dumps([kind, dim, n, solver, path])]
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    if p.returncode != 0:
+        msg = (p.stderr.strip().splitlines() or ["?"])[-1]
+        print(f"{kind:7s} dim={dim} N={n:8d} solver={solver:9s} failed: {msg}", flush=True)
+        return
+    print(line(json.loads(p.stdout.strip().splitlines()[-1])), flush=True)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", type=int, nargs="*", default=[2000, 8000, 32000])
+    ap.add_argument("--sizes", type=int, nargs="*", default=SIZES)
     ap.add_argument("--dims", type=int, nargs="+", default=[2, 3])
     ap.add_argument("--solvers", nargs="+", default=["auto"])
     ap.add_argument("--dem", action="store_true", help="also time numba-compacted paper-sized packings")
-    ap.add_argument("--packing", nargs="*", default=[], help="also time these saved .npz packings")
-    ap.add_argument("--max-direct-3d", type=int, default=10000,
+    ap.add_argument("--packing", nargs="*", default=[], help="also time these saved packings")
+    ap.add_argument("--max-direct-3d", type=int, default=5000,
                     help="skip LU solvers on 3D packings larger than this (their fill-in explodes)")
+    ap.add_argument("--max-direct-2d", type=int, default=400000,
+                    help="skip LU solvers on 2D packings larger than this")
+    ap.add_argument("--max-cg", type=int, default=100000, help="skip Jacobi-CG above this many particles")
+    ap.add_argument("--one", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.one:
+        print(json.dumps(one(*json.loads(args.one))))
+        return
+    print(f"# {cpu_name()}; load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}; "
+          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}", flush=True)
     for f in args.packing:
-        p = load_packing(f)
         for s in args.solvers:
-            run(p, s, "file")
+            run("file", 0, 0, s, f)
     for dim in args.dims:
         for n in args.sizes:
-            p = lattice_packing(dim, n)
             for s in args.solvers:
-                if dim == 3 and n > args.max_direct_3d and s not in ("cg", "auto"):
-                    print(f"lattice  dim=3 N={p.n:6d} solver={s:11s} skipped (LU fill-in; --max-direct-3d)", flush=True)
+                big = n > (args.max_direct_3d if dim == 3 else args.max_direct_2d)
+                if (s in ("splu", "spsolve", "splu-colamd") and big) or (s == "cg" and n > args.max_cg):
+                    print(f"lattice dim={dim} N={n:8d} solver={s:9s} skipped (--max-direct-{dim}d / --max-cg)",
+                          flush=True)
                     continue
-                run(p, s, "lattice")
+                run("lattice", dim, n, s)
         if args.dem:
-            p = dem_packing(dim, 1833 if dim == 2 else 4369)
             for s in args.solvers:
-                run(p, s, "numba")
+                run("numba", dim, 1833 if dim == 2 else 4369, s)
 
 
 if __name__ == "__main__":
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
     main()

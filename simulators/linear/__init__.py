@@ -9,8 +9,10 @@ non-affine relaxation the kinematic solution (Eq. 13) misses (Section 3.4 of Qu 
 
 * :mod:`.network`: the contact network of a packing or of a periodic cell, as data.
 * :mod:`.assembly`: per-contact strain rows and the sparse stiffness matrix.
+* :mod:`.blocks`: the same matrix as per-particle blocks (BSR), assembled in chunks, for the wall
+  tests and the re-equilibration (:mod:`._kernels`: its compiled per-contact blocks).
 * :mod:`.stability`: rattlers and floating rotations (what is removed before the solve).
-* :mod:`.solve`: the sparse symmetric solve.
+* :mod:`.solve`: the sparse symmetric solves (SuperLU, Jacobi-CG, AMG-preconditioned CG).
 * :mod:`.equilibrate`: static re-equilibration at new stiffnesses (before a retest).
 * :mod:`.walltest`: the two wall tests (constant lateral stress, fixed lateral walls).
 * :mod:`.tensor`: the full effective stiffness tensor (periodic cell or kinematic boundary).

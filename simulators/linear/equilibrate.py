@@ -23,9 +23,10 @@ import numpy as np
 from ..contacts import overlapping_pairs
 from ..errors import ConvergenceError
 from ..packing import Packing
-from .assembly import assemble, contact_rows, n_dofs, nrot_of, row_values, tangent_basis, wall_rows
+from .assembly import contact_rows, n_dofs, nrot_of, row_values, tangent_basis
+from .blocks import assemble_blocks, rigid_modes
 from .network import ContactNetwork
-from .solve import solve_symmetric
+from .solve import solve_bordered
 from .stability import held_subset
 
 log = logging.getLogger(__name__)
@@ -151,24 +152,29 @@ def reequilibrate(packing: Packing, kn: float, ks: float, kw: float, stress: flo
             raise ConvergenceError(f"static re-equilibration at Kn = {kn:g} did not converge in "
                                    f"{max_iter} Newton steps (unbalanced force ratio {unbalanced:.2e}, "
                                    f"wall stress error {serr:.2e}); raise max_iter or recompact")
-        free = np.zeros(len(res), bool)
-        free[:N * dim] = np.repeat(held.particles, dim)
-        free[N * dim:N * ndp] = ~held.floating.reshape(-1)
-        free[N * ndp + 2 * np.arange(dim) + 1] = True
         sub = net.subset(held.contacts, held.walls)
         crow = contact_rows(sub, kn, ks, held.rot_basis, True)
-        wrow = wall_rows(sub, kw)
-        K = assemble([crow, wrow], len(res)).tolil()
+        # the Newton step on the block system of the wall tests (AMG-CG for large packings):
+        # particles in their per-particle layout, every hi wall free with the follower coupling
+        system = assemble_blocks(net, held.contacts, held.walls, held.particles, held.floating,
+                                 held.rot_basis, kn, ks, kw, True)
         V = net.volume
+        hi = 2 * np.arange(dim) + 1
+        Kfw = np.diag(system.Kww[hi])
         for b in range(dim):
             for c in range(dim):
                 if b != c:
-                    K[N * ndp + 2 * b + 1, N * ndp + 2 * c + 1] += stress * V / (net.lengths[b] * net.lengths[c])
-        K = K.tocsr()
-        fi = np.flatnonzero(free)
-        du, _ = solve_symmetric(K[fi][:, fi], res[fi], "auto", dim=dim)
+                    Kfw[b, c] += stress * V / (net.lengths[b] * net.lengths[c])
+        rot = np.einsum("pab,pa->pb", held.rot_basis, res[N * dim:N * ndp].reshape(N, nr))
+        rhs_p = np.concatenate([res[:N * dim].reshape(N, dim), rot], axis=1).reshape(-1)
+        rhs_p[system.fixed] = 0.0  # torques on the rotation DOFs, in each particle's own basis
+        dxp, dyw, _ = solve_bordered(system, rhs_p, hi, Kfw, res[N * ndp + hi], "auto",
+                                     near_null=lambda: rigid_modes(net, held.rot_basis))
+        dX = dxp.reshape(N, ndp)
         step = np.zeros(len(res))
-        step[fi] = du
+        step[:N * dim] = dX[:, :dim].reshape(-1)
+        step[N * dim:N * ndp] = dX[:, dim:].reshape(-1)
+        step[N * ndp + hi] = dyw
         big = np.max(np.abs(step[:N * dim])) / (0.05 * rmean)
         if big > 1.0:  # keep Newton steps small against the contact detection
             step /= big

@@ -16,8 +16,8 @@ back to the packing's own forces, scaled to the stress (first order; see
 
 Options (``params.options``)
 ----------------------------
-``solver``: ``"auto"`` (default), ``"splu"``, ``"spsolve"``, ``"splu-colamd"`` or ``"cg"``
-(see :func:`simulators.linear.solve.solve_symmetric`);
+``solver``: ``"auto"`` (default), ``"splu"``, ``"spsolve"``, ``"splu-colamd"``, ``"cg"``
+(Jacobi) or ``"amg"`` (AMG-preconditioned CG; see :mod:`simulators.linear.solve`);
 ``geometric``, ``follower``, ``current_area``: bools (default True) switching the prestress terms
 of :class:`~simulators.linear.walltest.PrestressTerms`, to measure their size;
 ``reequilibrate``: ``"auto"`` (default: when ``Kn``, ``Kw`` or the stress change), true or false.
@@ -122,8 +122,9 @@ class LinearResponse(Simulator):
     dims = (2, 3)
     tests = TESTS
     can_pack = False
-    #: measured (docs/linear.md): 2.8 GB peak for both tests of a 1e5-sphere packing
-    bytes_per_particle = {2: 12000.0, 3: 30000.0}
+    #: measured (docs/linear.md, benchmarks/bench_linear.py, solver auto): peak of both tests
+    #: 1.2 GB for 1e5 spheres, 0.4 GB for 1e5 discs (AMG-CG), with a margin
+    bytes_per_particle = {2: 8000.0, 3: 12000.0}
     base_bytes = 0.3 * 2**30
 
     def _run_tests(self, packing: Packing, tests: tuple[LabTest, ...], params: TestParams,
@@ -198,6 +199,8 @@ class LinearResponse(Simulator):
             "contacts_used": int(net.m),
             "solver": r.solve.get("method"),
             "solve_seconds": float(r.solve.get("seconds", 0.0)),
+            "setup_seconds": float(r.solve.get("setup_seconds", 0.0)),
+            "iterations": int(r.solve.get("iterations", 0)),
             "residual": float(r.solve.get("residual", 0.0)),
             "regularised": bool(r.solve.get("regularised", False)),
             "force_scale": float(scale),

@@ -1,10 +1,23 @@
-"""The sparse symmetric solve ``K_ff x = b`` (SuperLU through scipy.sparse.linalg).
+"""The sparse symmetric solves ``K_ff x = b``: SuperLU, Jacobi-CG, and AMG-preconditioned CG.
 
 After the stability filter :mod:`.stability` the reduced matrix is symmetric and, for a
-mechanically stable packing, positive definite. SuperLU in symmetric mode (minimum degree on
-``K + K^T``, diagonal pivoting) is the fastest scipy option measured by
-``benchmarks/bench_linear.py``; ``"spsolve"`` (COLAMD ordering) is kept for comparison. The
-relative residual is checked, so an (unexpectedly) singular system is reported, not returned.
+mechanically stable packing, positive definite. Methods:
+
+* ``"splu"``: SuperLU in symmetric mode (minimum degree on ``K + K^T``, diagonal pivoting), the
+  fastest direct option (``"spsolve"``, COLAMD, and ``"splu-colamd"`` are kept for comparison);
+  its fill-in grows fast with N, above all in 3D;
+* ``"cg"``: conjugate gradients preconditioned by the diagonal (Jacobi), to relative residual
+  :data:`CG_RTOL`; its iterations grow like the specimen's width in particles (N^(1/dim));
+* ``"amg"``: conjugate gradients preconditioned by one V-cycle of smoothed-aggregation algebraic
+  multigrid (pyamg, :data:`AMG_OPTIONS`) whose near-null space is the rigid-body modes of the
+  particles (translations and rotations, with the particle rotations' own DOFs); its iterations
+  barely grow with N. Only for the wall tests' block system (:func:`solve_bordered`), whose DOF
+  layout gives those modes.
+
+``"auto"`` picks the fastest measured by ``benchmarks/bench_linear.py`` (docs/linear.md): SuperLU
+for small systems (:data:`AUTO_DIRECT_2D`, :data:`AUTO_DIRECT_3D` unknowns), AMG-CG above (Jacobi
+CG if pyamg is missing). The relative residual is checked, so an (unexpectedly) singular system
+is reported, not returned.
 """
 
 from __future__ import annotations
@@ -22,14 +35,34 @@ from ..errors import RunError, SetupError
 log = logging.getLogger(__name__)
 
 #: Solver methods accepted by :func:`solve_symmetric`.
-METHODS = ("auto", "splu", "spsolve", "splu-colamd", "cg")
+METHODS = ("auto", "splu", "spsolve", "splu-colamd", "cg", "amg")
 
 #: Relative residual the conjugate-gradient method iterates to (slopes then agree with the
 #: direct solve to about 1e-9, measured on a 4369-sphere packing).
 CG_RTOL = 1e-9
 
-#: ``"auto"`` uses SuperLU below this many unknowns in 3D (always in 2D), CG above.
+#: ``"auto"`` uses SuperLU below this many unknowns in 3D, AMG-CG (wall tests) or Jacobi-CG above.
 AUTO_DIRECT_3D = 4000
+
+#: ``"auto"`` uses SuperLU below this many unknowns in 2D, AMG-CG (wall tests) above.
+AUTO_DIRECT_2D = 50000
+
+#: Smoothed-aggregation settings of ``"amg"`` (pyamg.smoothed_aggregation_solver keywords):
+#: a symmetric V-cycle (one symmetric block Gauss-Seidel sweep before and after), no candidate
+#: improvement (the rigid-body modes are exact near-null vectors), weak-connection threshold 0.02,
+#: the prolongation smoothed by one Jacobi step with local (Gershgorin) weights instead of a
+#: spectral-radius estimate (40% less setup, same iterations), a sparse LU on the coarsest level.
+#: Chosen by measurement on 32k- and 1e5-sphere lattices (docs/linear.md).
+AMG_OPTIONS = {
+    "symmetry": "symmetric",
+    "strength": ("symmetric", {"theta": 0.02}),
+    "smooth": ("jacobi", {"omega": 4.0 / 3.0, "weighting": "local"}),
+    "improve_candidates": None,
+    "presmoother": ("block_gauss_seidel", {"sweep": "symmetric"}),
+    "postsmoother": ("block_gauss_seidel", {"sweep": "symmetric"}),
+    "max_coarse": 300,
+    "coarse_solver": "splu",
+}
 
 #: Largest accepted relative residual ``|K x - b| / |b|``.
 RESIDUAL_TOL = 1e-6
@@ -49,6 +82,7 @@ def solve_symmetric(K: sp.spmatrix, b: np.ndarray, method: str = "auto",
     K : sparse matrix, shape (n, n)
     b : ndarray, shape (n,) or (n, k)
     method : {"auto", "splu", "spsolve", "splu-colamd", "cg"}
+        (``"amg"`` needs the block layout: :func:`solve_bordered`.)
         ``"cg"``: conjugate gradients with a Jacobi preconditioner to relative residual
         :data:`CG_RTOL` (3D systems fill in badly under LU); ``"auto"``: ``"splu"`` in 2D and for
         3D systems of fewer than :data:`AUTO_DIRECT_3D` unknowns, else ``"cg"``.
@@ -73,6 +107,8 @@ def solve_symmetric(K: sp.spmatrix, b: np.ndarray, method: str = "auto",
     """
     if method not in METHODS:
         raise SetupError(f"solver = {method!r} is unknown; valid: {', '.join(METHODS)}")
+    if method == "amg":
+        method = "cg"  # a general matrix has no known near-null space: Jacobi-CG
     n = K.shape[0]
     if method == "auto":
         method = "splu" if dim == 2 or n < AUTO_DIRECT_3D else "cg"
@@ -145,3 +181,184 @@ def _cg(A: sp.spmatrix, b: np.ndarray, guess: np.ndarray | None = None) -> np.nd
             raise RuntimeError(f"conjugate gradients did not converge ({info} iterations)")
         X[:, k] = x
     return X.reshape(b.shape)
+
+
+def auto_method(n: int, dim: int) -> str:
+    """What ``"auto"`` picks for ``n`` unknowns of the wall tests in ``dim`` dimensions."""
+    if n < (AUTO_DIRECT_2D if dim == 2 else AUTO_DIRECT_3D):
+        return "splu"
+    return "amg" if have_pyamg() else "cg"
+
+
+def have_pyamg() -> bool:
+    """Whether pyamg imports."""
+    try:
+        import pyamg  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def amg_hierarchy(A: sp.bsr_matrix, B: np.ndarray):
+    """Smoothed-aggregation hierarchy of the scaled particle matrix ``A`` (:data:`AMG_OPTIONS`).
+
+    Parameters
+    ----------
+    A : scipy.sparse.bsr_matrix, shape (n, n)
+        Symmetric positive (semi-)definite, ``ndp x ndp`` blocks.
+    B : ndarray, shape (n, nb)
+        Near-null space (rigid-body modes in ``A``'s scaling).
+    """
+    try:
+        import pyamg
+    except ImportError:
+        raise SetupError("solver = 'amg' needs pyamg (pip install pyamg); or use solver = 'cg'") from None
+    return pyamg.smoothed_aggregation_solver(A, B=B, **AMG_OPTIONS)
+
+
+def solve_bordered(system, rhs_p: np.ndarray, free_walls: np.ndarray, Kfw: np.ndarray,
+                   rhs_w: np.ndarray, method: str = "auto", guess_p: np.ndarray | None = None,
+                   guess_w: np.ndarray | None = None, near_null=None,
+                   fallback: np.ndarray | None = None,
+                   wall_modes: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Solve a wall test's system: the particle block and the free walls' positions.
+
+    ``[[K_pp, K_pw[:, F]], [K_pw[:, F]^T, Kfw]] [x; y] = [rhs_p; rhs_w]`` for a
+    :class:`~simulators.linear.blocks.BlockSystem` (which stores ``K_pp`` scaled) and the free
+    walls ``F``; solved in the symmetric diagonal scaling.
+
+    Parameters
+    ----------
+    system : BlockSystem
+        The shared particle matrix (its ``cache`` keeps the AMG hierarchy for the next test).
+    rhs_p : ndarray, shape (n,)
+        Particle loads, N (and N m), zero on fixed DOFs.
+    free_walls : ndarray of int, shape (k,)
+        Walls that are unknowns (``k = 0``: every wall prescribed).
+    Kfw : ndarray, shape (k, k)
+        Stiffness of the free walls among themselves (their springs and the follower coupling), N/m.
+    rhs_w : ndarray, shape (k,)
+        Loads on the free walls, N.
+    method : str
+        One of :data:`METHODS`.
+    guess_p, guess_w : ndarray, optional
+        Starting point of the iterative methods, shapes (n,), (k,).
+    near_null : callable, optional
+        ``near_null() -> ndarray (n, nb)``, the unscaled rigid-body modes (``"amg"`` only).
+    fallback : ndarray, shape (n,), optional
+        Diagonal regularisation of the particle DOFs used only if a direct solve finds the matrix
+        singular (unscaled, N m).
+    wall_modes : ndarray, shape (n + k, k), optional
+        Unscaled displacement fields that move each free wall with the particles (the affine
+        stretch toward it); the iterative methods add the exact (Galerkin) correction on their
+        span to the block-diagonal preconditioner, which otherwise misses how a wall and the
+        specimen move together (measured: a third fewer iterations in the constant-stress test).
+
+    Returns
+    -------
+    x : ndarray, shape (n,)
+    y : ndarray, shape (k,)
+    info : dict
+        ``{"method", "seconds", "setup_seconds", "iterations", "residual", "regularised"}``.
+
+    Raises
+    ------
+    SetupError
+        An unknown method, or ``"amg"`` without pyamg or ``near_null``.
+    RunError
+        A singular system, or a residual above :data:`RESIDUAL_TOL`.
+    """
+    if method not in METHODS:
+        raise SetupError(f"solver = {method!r} is unknown; valid: {', '.join(METHODS)}")
+    A = system.Kpp
+    n = A.shape[0]
+    free_walls = np.asarray(free_walls, int)
+    k = len(free_walls)
+    if method == "auto":
+        method = auto_method(n + k, system.dim)
+    sp_ = system.scale
+    d = np.diag(Kfw).astype(float)
+    sw = 1.0 / np.sqrt(np.where(d > 0, d, 1.0))
+    C = sp.csr_matrix(sp.diags(sp_) @ system.Kpw[:, free_walls] @ sp.diags(sw)) if k else None
+    W = sw[:, None] * Kfw * sw[None, :]
+    b = np.concatenate([sp_ * rhs_p, sw * rhs_w])
+    g = None
+    if guess_p is not None:
+        g = np.concatenate([guess_p / sp_, (guess_w if guess_w is not None else np.zeros(k)) / sw])
+    t0 = time.perf_counter()
+    setup = 0.0
+    iterations = 0
+    regularised = False
+
+    def matvec(v):
+        v = v.reshape(-1)
+        if not k:
+            return A @ v
+        out = np.empty_like(v)
+        out[:n] = A @ v[:n] + C @ v[n:]
+        out[n:] = C.T @ v[:n] + W @ v[n:]
+        return out
+
+    if method in ("cg", "amg"):
+        Winv = np.linalg.inv(W) if k else np.zeros((0, 0))
+        if method == "amg":
+            ml = system.cache.get("amg")
+            if ml is None:
+                if near_null is None:
+                    raise SetupError("solver = 'amg' needs the near-null space (near_null)")
+                ts = time.perf_counter()
+                ml = amg_hierarchy(A, near_null() / sp_[:, None])
+                setup = time.perf_counter() - ts
+                system.cache["amg"] = ml
+            Mp = ml.aspreconditioner(cycle="V")
+            precond_p = lambda v: Mp @ v  # noqa: E731
+        else:
+            precond_p = lambda v: v  # noqa: E731  (the scaled system's Jacobi preconditioner is 1)
+
+        Z = Einv = None
+        if k and wall_modes is not None:
+            Z = wall_modes / np.concatenate([sp_, sw])[:, None]
+            AZ = np.stack([matvec(Z[:, m]) for m in range(k)], axis=1)
+            Einv = np.linalg.inv(Z.T @ AZ)
+
+        def psolve(v):
+            v = v.reshape(-1)
+            out = np.empty_like(v)
+            out[:n] = precond_p(v[:n])
+            out[n:] = Winv @ v[n:]
+            if Z is not None:  # additive two-level correction on the wall modes (SPD)
+                out += Z @ (Einv @ (Z.T @ v))
+            return out
+
+        op = spla.LinearOperator((n + k, n + k), matvec=matvec, dtype=float)
+        M = spla.LinearOperator((n + k, n + k), matvec=psolve, dtype=float)
+        count = [0]
+
+        def cb(_):
+            count[0] += 1
+
+        maxiter = 500 if method == "amg" else max(2000, 4 * (n + k))
+        y, conv = spla.cg(op, b, x0=g, rtol=CG_RTOL, atol=0.0, maxiter=maxiter, M=M, callback=cb)
+        iterations = count[0]
+        if conv != 0:
+            raise RunError(f"conjugate gradients ({method}) did not converge in {iterations} iterations "
+                           f"({n + k} unknowns); the stiffness matrix is (nearly) singular")
+    else:
+        K = sp.bmat([[A.tocsr(), C], [C.T, sp.csr_matrix(W)]], format="csr") if k else A.tocsr()
+        reg = None
+        if fallback is not None:
+            reg = np.concatenate([fallback * sp_ ** 2, np.zeros(k)])
+        y, info = solve_symmetric(K, b, method, fallback=reg, dim=system.dim)
+        regularised = info["regularised"]
+    dt = time.perf_counter() - t0 - setup
+    s_all = np.concatenate([sp_, sw])
+    bn = float(np.linalg.norm(b / s_all))
+    res = float(np.linalg.norm((matvec(y) - b) / s_all)) / bn if bn > 0 else 0.0
+    if not np.all(np.isfinite(y)) or res > RESIDUAL_TOL:
+        raise RunError(f"the linear solve ({n + k} unknowns, {method}) has relative residual {res:.3g} "
+                       f"> {RESIDUAL_TOL}; the stiffness matrix is (nearly) singular")
+    x = y * s_all
+    log.debug("solved %d unknowns with %s in %.3f s (+%.3f s setup, %d iterations, residual %.2e)",
+              n + k, method, dt, setup, iterations, res)
+    return x[:n], x[n:], {"method": method, "seconds": dt, "setup_seconds": setup,
+                          "iterations": iterations, "residual": res, "regularised": regularised}

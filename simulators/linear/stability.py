@@ -29,7 +29,8 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from ..errors import RunError
-from .assembly import contact_rows, local_matrices, nrot_of, scatter_rows
+from .assembly import nrot_of
+from .blocks import diagonal_blocks
 from .network import ContactNetwork
 
 #: Relative eigenvalue below which a rotation floats or a particle is not held.
@@ -83,8 +84,13 @@ def rotation_basis(net: ContactNetwork, contacts: np.ndarray, ks: float) -> tupl
         basis = np.where(floating[:, :, None], 0.0, 1.0)
         return basis, floating
     n = net.normals[contacts]
-    P = np.eye(3)[None] - n[:, :, None] * n[:, None, :]
-    block = scatter_rows(np.concatenate([i, j]), np.concatenate([P, P]), N)
+    block = np.zeros((N, 3, 3))
+    for a in range(3):  # sum over contacts of I - n n^T, one entry at a time (no (M, 3, 3) array)
+        for b in range(a, 3):
+            w = (1.0 if a == b else 0.0) - n[:, a] * n[:, b]
+            block[:, a, b] = np.bincount(i, w, minlength=N) + np.bincount(j, w, minlength=N)
+            block[:, b, a] = block[:, a, b]
+    del n
     lam, vec = np.linalg.eigh(block)
     floating = (lam < TOL * np.maximum(lam[:, -1:], 1.0)) | (ks <= 0)
     basis = vec * (~floating)[:, None, :]
@@ -96,13 +102,8 @@ def _local_blocks(net: ContactNetwork, contacts, walls, kn, ks, kw, basis, float
     dim, N = net.dim, net.n
     nr = nrot_of(dim)
     ndp = dim + nr
-    sub = net.subset(contacts, walls)
-    rows = contact_rows(sub, kn, ks, basis, geometric)
-    kl = local_matrices(rows)
-    K = scatter_rows(np.concatenate([sub.i, sub.j]),
-                     np.concatenate([kl[:, :ndp, :ndp], kl[:, ndp:, ndp:]]), N)
-    a = sub.wall_w // 2
-    np.add.at(K, (sub.wall_p, a, a), kw)
+    K = diagonal_blocks(net, contacts, kn, ks, basis, geometric)
+    np.add.at(K, (net.wall_p[walls], net.wall_w[walls] // 2, net.wall_w[walls] // 2), kw)
     s = np.concatenate([np.ones((N, dim)), 1.0 / net.radii[:, None] * np.ones((N, nr))], axis=1)
     K *= s[:, :, None] * s[:, None, :]
     fl = np.concatenate([np.zeros((N, dim), bool), floating], axis=1)

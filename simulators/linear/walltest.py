@@ -28,13 +28,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse as sp
 
 from ..errors import SetupError
 from ..labtests import LabTest, lab_test
-from .assembly import Rows, assemble, contact_rows, n_dofs, nrot_of, row_values, tangent_basis, wall_rows
+from .assembly import nrot_of
+from .blocks import BlockSystem, assemble_blocks, contact_strain_rates, rigid_modes
 from .network import ContactNetwork
-from .solve import solve_symmetric
+from .solve import solve_bordered
 from .stability import Held, held_subset
 
 #: Lateral strain ratio of the affine starting point of iterative solves.
@@ -96,28 +96,35 @@ class WallResponse:
 
 @dataclass(frozen=True)
 class Assembled:
-    """What both tests of one network share: the stability filter, the rows and ``K``."""
+    """What both tests of one network share: the stability filter and the block system.
+
+    Attributes
+    ----------
+    net : ContactNetwork
+    key : tuple
+        ``(kn, ks, kw, geometric)`` it was made for.
+    held : Held
+        The stability filter's result.
+    system : BlockSystem
+        The scaled particle matrix, its wall coupling, and the solver cache (the AMG hierarchy
+        the first test builds and the second reuses).
+    """
 
     net: ContactNetwork
     key: tuple
     held: Held
-    sub: ContactNetwork
-    crow: Rows
-    wrow: Rows
-    K: sp.csr_matrix
+    system: BlockSystem
 
 
 def assemble_network(net: ContactNetwork, kn: float, ks: float, kw: float,
                      geometric: bool = True) -> Assembled:
-    """Filter ``net`` (:func:`~simulators.linear.stability.held_subset`) and assemble ``K``."""
+    """Filter ``net`` (:func:`~simulators.linear.stability.held_subset`) and assemble its blocks."""
     if net.periodic:
         raise SetupError("wall tests need a packing between walls, not a periodic cell")
     held = held_subset(net, kn, ks, kw, geometric)
-    sub = net.subset(held.contacts, held.walls)
-    crow = contact_rows(sub, kn, ks, held.rot_basis, geometric)
-    wrow = wall_rows(sub, kw)
-    K = assemble([crow, wrow], n_dofs(net))
-    return Assembled(net, (float(kn), float(ks), float(kw), bool(geometric)), held, sub, crow, wrow, K)
+    system = assemble_blocks(net, held.contacts, held.walls, held.particles, held.floating,
+                             held.rot_basis, kn, ks, kw, geometric)
+    return Assembled(net, (float(kn), float(ks), float(kw), bool(geometric)), held, system)
 
 
 def wall_response(net: ContactNetwork, test: "str | LabTest", kn: float, ks: float, kw: float, confining: float,
@@ -140,7 +147,7 @@ def wall_response(net: ContactNetwork, test: "str | LabTest", kn: float, ks: flo
         Solver (:data:`simulators.linear.solve.METHODS`).
     assembled : Assembled, optional
         The result of :func:`assemble_network` for the same network and stiffnesses (so the
-        second test of a packing does not assemble again).
+        second test of a packing does not assemble again, and reuses the AMG hierarchy).
     """
     test = lab_test(test)
     if net.periodic:
@@ -148,7 +155,6 @@ def wall_response(net: ContactNetwork, test: "str | LabTest", kn: float, ks: flo
     dim, N = net.dim, net.n
     nr = nrot_of(dim)
     ndp = dim + nr
-    size = n_dofs(net)
     ax, lat = dim - 1, list(range(dim - 1))
     L = net.lengths
     V = float(np.prod(L))
@@ -157,61 +163,63 @@ def wall_response(net: ContactNetwork, test: "str | LabTest", kn: float, ks: flo
         assembled = assemble_network(net, kn, ks, kw, terms.geometric)
     elif assembled.net is not net or assembled.key != key:
         raise SetupError("assembled was made for another network or other stiffnesses")
-    held, sub, crow, wrow, K = assembled.held, assembled.sub, assembled.crow, assembled.wrow, assembled.K
+    held, system = assembled.held, assembled.system
 
-    wdof = N * ndp + np.arange(2 * dim)
     constant = test.lateral == "stress"
-    xp = np.zeros(size)
-    xp[wdof[2 * ax]] = 0.5 * L[ax]
-    xp[wdof[2 * ax + 1]] = -0.5 * L[ax]
-    free = np.ones(size, bool)
-    free[wdof] = False
-    free[: N * dim] = np.repeat(held.particles, dim)
-    free[N * dim: N * ndp] = ~held.floating.reshape(-1)
-    f = np.zeros(size)
-    if constant:
-        for b in lat:
-            free[wdof[2 * b + 1]] = True
-        if terms.follower:
-            for b in lat:  # axial shortening dL_ax = -L_ax lowers the lateral load
-                f[wdof[2 * b + 1]] += confining * V / L[b]
-            rows, cols, vals = [], [], []
-            for b in lat:
-                for c in lat:
-                    if b != c:
-                        rows.append(wdof[2 * b + 1])
-                        cols.append(wdof[2 * c + 1])
-                        vals.append(confining * V / (L[b] * L[c]))
-            if rows:
-                K = K + sp.csr_matrix((vals, (rows, cols)), shape=K.shape)
-    fi = np.flatnonzero(free)
-    pi = np.flatnonzero(~free)
-    Kf = K[fi]
-    Kff = Kf[:, fi]
-    rhs = f[fi] - Kf[:, pi] @ xp[pi]
+    xw = np.zeros(2 * dim)  # wall displacements per unit axial strain (prescribed ones)
+    xw[2 * ax] = 0.5 * L[ax]
+    xw[2 * ax + 1] = -0.5 * L[ax]
+    free_w = np.array([2 * b + 1 for b in lat] if constant else [], int)
+    k = len(free_w)
+    Kfw = np.diag(system.Kww[free_w]) if k else np.zeros((0, 0))
+    fw = np.zeros(k)
+    if constant and terms.follower:
+        for m, b in enumerate(lat):  # axial shortening dL_ax = -L_ax lowers the lateral load
+            fw[m] += confining * V / L[b]
+            for q, c in enumerate(lat):
+                if b != c:
+                    Kfw[m, q] += confining * V / (L[b] * L[c])
+    pres = np.setdiff1d(np.arange(2 * dim), free_w)
+    rhs_p = -(system.Kpw[:, pres] @ xw[pres])
+    rhs_p[system.fixed] = 0.0
     # rotational zero modes (gear modes of bipartite clusters) carry no load: regularise if met
-    reg = np.zeros(size)
-    reg[N * dim: N * ndp] = REGULARISATION * max(ks, kn) * np.repeat(net.radii, nr) ** 2
-    # affine starting point (for CG): uniform axial shortening, lateral expansion nu ~ 0.2
-    guess = xp.copy()
+    reg = np.zeros((N, ndp))
+    reg[:, dim:] = REGULARISATION * max(ks, kn) * net.radii[:, None] ** 2
+    reg = reg.reshape(-1)
+    reg[system.fixed] = 0.0
+    # affine starting point (iterative solvers): uniform axial shortening, lateral expansion nu ~ 0.2
     xc = net.positions - net.positions.mean(axis=0)
-    gu = np.zeros((N, dim))
+    gu = np.zeros((N, ndp))
     gu[:, ax] = -xc[:, ax]
+    gw = np.zeros(k)
     if constant:
-        for b in lat:
+        for m, b in enumerate(lat):
             gu[:, b] = GUESS_NU * (net.positions[:, b] - net.positions[:, b].min())
-            guess[wdof[2 * b + 1]] = GUESS_NU * L[b]
-    guess[: N * dim] = gu.reshape(-1)
-    xf, info = solve_symmetric(Kff, rhs, method, fallback=reg[fi], dim=dim, guess=guess[fi])
-    x = xp.copy()
-    x[fi] = xf
+            gw[m] = GUESS_NU * L[b]
+    gu = gu.reshape(-1)
+    gu[system.fixed] = 0.0
+    # wall modes: each free wall moving out with the affine stretch of the particles toward it
+    Zw = np.zeros((N * ndp + k, k))
+    for m, b in enumerate(lat if constant else []):
+        zp = np.zeros((N, ndp))
+        zp[:, b] = (net.positions[:, b] - net.positions[:, b].min()) / L[b]
+        zp = zp.reshape(-1)
+        zp[system.fixed] = 0.0
+        Zw[:N * ndp, m] = zp
+        Zw[N * ndp + m, m] = 1.0
+    xp, yw, info = solve_bordered(system, rhs_p, free_w, Kfw, fw, method, guess_p=gu, guess_w=gw,
+                                  near_null=lambda: rigid_modes(net, held.rot_basis), fallback=reg,
+                                  wall_modes=Zw if k else None)
+    xw[free_w] = yw
+    X = xp.reshape(N, ndp)
 
     # wall forces (compressive, on the wall) and strains
-    sw = row_values(wrow, x)[:, 0]
-    sgn = np.where(sub.wall_w % 2 == 1, 1.0, -1.0)
-    dF = np.bincount(sub.wall_w, kw * sgn * sw, minlength=2 * dim)
+    wp, ww = net.wall_p[held.walls], net.wall_w[held.walls]
+    sw = X[wp, ww // 2] - xw[ww]
+    sgn = np.where(ww % 2 == 1, 1.0, -1.0)
+    dF = np.bincount(ww, kw * sgn * sw, minlength=2 * dim)
     F0 = np.bincount(net.wall_w, net.wall_f, minlength=2 * dim)
-    dL = x[wdof[1::2]] - x[wdof[0::2]]
+    dL = xw[1::2] - xw[0::2]
     rel = dL / L  # dL_b / L_b per unit axial strain (axial: -1)
     area = V / L
     sig0 = 0.5 * (F0[0::2] + F0[1::2]) / area
@@ -222,16 +230,11 @@ def wall_response(net: ContactNetwork, test: "str | LabTest", kn: float, ks: flo
     eps_rates = -rel[lat]
 
     # contact force rates (sliding check)
-    s = row_values(crow, x)
-    nt = dim - 1
-    t = tangent_basis(sub.normals)
-    dfn = np.zeros(net.m)
-    dft = np.zeros((net.m, dim))
-    dfn[held.contacts] = -kn * s[:, 0]
-    dft[held.contacts] = -ks * np.einsum("mk,mkd->md", s[:, 1:1 + nt], t)
+    dfn, dft = contact_strain_rates(net, held.contacts, held.rot_basis, X, kn, ks)
     return WallResponse(
         test=test.name, slope=float(dsig[ax]), lateral_ratio=float(-np.mean(eps_rates)),
         lateral_rates=eps_rates, lateral_slope=float(np.mean(dsig[lat])),
         axial_stress0=float(sig0[ax]), lateral_stress0=float(np.mean(sig0[lat])),
-        n_removed=held.n_removed, n_floating=held.n_floating, n_unknowns=int(len(fi)),
+        n_removed=held.n_removed, n_floating=held.n_floating,
+        n_unknowns=int(np.count_nonzero(~system.fixed)) + k,
         dfn=dfn, dft=dft, solve=info)

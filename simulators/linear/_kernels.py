@@ -1,0 +1,75 @@
+"""Compiled (numba) per-contact stiffness blocks for large networks.
+
+The same energy Hessian as :func:`simulators.linear.assembly.contact_rows` followed by
+:func:`~simulators.linear.assembly.local_matrices`, computed contact by contact without the
+(C, R, 12) rows and (C, 12, 12) local matrices: for each contact the blocks
+``(ii, ij, jj)`` of ``sum_r w_r c_r c_r^T`` over its strain rows ``c_r`` (normal, tangential,
+and geometric), in the per-particle layout ``[u (dim), w' (nrot)]``. ``tests/simulators/linear/
+test_blocks.py`` checks it against the numpy path to rounding.
+
+Compiled on first use and cached (``cache=True``); :mod:`.blocks` uses it only from
+:data:`~simulators.linear.blocks.NUMBA_MIN_CONTACTS` contacts on, so small runs never compile it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def contact_blocks_kernel(n, t, nxt, ai, aj, Vi, Vj, kn, ks, g, out):  # pragma: no cover - compiled
+    """Fill ``out[c] = (K_ii, K_ij, K_jj)`` of every contact ``c``.
+
+    Parameters
+    ----------
+    n : (C, dim) unit normals;  t : (C, nt, dim) tangents;  nxt : (C, nt, nrot) ``n x t_k``
+    ai, aj : (C,) lever arms, m;  Vi, Vj : (C, nrot, nrot) rotation bases
+    kn, ks : float, N/m;  g : (C,) geometric weight ``fn / L`` (0 without it), N/m
+    out : (C, 3, ndp, ndp) output
+    """
+    C, dim = n.shape
+    nt = t.shape[1]
+    nr = Vi.shape[1]
+    ndp = dim + nr
+    for c in prange(C):
+        ci = np.zeros(ndp)
+        cj = np.zeros(ndp)
+        for r in range(1 + 2 * nt):
+            for a in range(ndp):
+                ci[a] = 0.0
+                cj[a] = 0.0
+            if r == 0:
+                w = kn
+                for a in range(dim):
+                    ci[a] = -n[c, a]
+                    cj[a] = n[c, a]
+            elif r <= nt:
+                k = r - 1
+                w = ks
+                for a in range(dim):
+                    ci[a] = -t[c, k, a]
+                    cj[a] = t[c, k, a]
+                for b in range(nr):
+                    si = 0.0
+                    sj = 0.0
+                    for a in range(nr):
+                        si += nxt[c, k, a] * Vi[c, a, b]
+                        sj += nxt[c, k, a] * Vj[c, a, b]
+                    ci[dim + b] = -ai[c] * si
+                    cj[dim + b] = -aj[c] * sj
+            else:
+                k = r - 1 - nt
+                w = -g[c]
+                if w == 0.0:
+                    continue
+                for a in range(dim):
+                    ci[a] = -t[c, k, a]
+                    cj[a] = t[c, k, a]
+            for a in range(ndp):
+                wa_i = w * ci[a]
+                wa_j = w * cj[a]
+                for b in range(ndp):
+                    out[c, 0, a, b] += wa_i * ci[b]
+                    out[c, 1, a, b] += wa_i * cj[b]
+                    out[c, 2, a, b] += wa_j * cj[b]
