@@ -60,7 +60,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-# flags[0] set by _run
+# flags[0] set by the run kernel (RUN)
 ST_REBUILD = 1
 ST_WALLS = 2
 
@@ -103,18 +103,14 @@ def fn_row(dim: int) -> int:
     return layout(dim)[2] - 1
 
 
-@njit(cache=True)
 def _pair_forces(dim, dt, P, pi, pj, g, sh, po, kn, ks, mu):
     """Contact forces of every Verlet pair (see the module docstring) into ``po``.
 
     ``P`` holds the particle records (:func:`record_columns`); ``g`` is the gather buffer,
     ``sh`` the shear springs and ``po`` the output, each of shape ``(rows, M)`` with the rows of
-    :func:`layout`.
+    :func:`layout`. Dispatches in Python, so that only the kernel of ``dim`` is compiled.
     """
-    if dim == 2:
-        _pair_forces_2d(dt, P, pi, pj, g, sh, po, kn, ks, mu)
-    else:
-        _pair_forces_3d(dt, P, pi, pj, g, sh, po, kn, ks, mu)
+    (_pair_forces_2d if dim == 2 else _pair_forces_3d)(dt, P, pi, pj, g, sh, po, kn, ks, mu)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
@@ -365,20 +361,16 @@ def _wall_forces(dim, x, r, box, wcand, fw, kw, wforce, wcount):
             fw[i, a] = f
 
 
-@njit(cache=True)
 def _integrate(dim, dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
                x_ref, lim2, vlim, fnet, flags):
     """Gather the pair forces per particle in a fixed order, damp, and advance (leapfrog).
 
     ``flags[0]`` is set when a particle ``p`` has moved more than ``sqrt(lim2[p])`` (its half
     skin) since the last list build, ``flags[1]`` when a velocity is NaN or exceeds ``sqrt(vlim)``.
+    Dispatches in Python (the run kernel calls the kernel of its dimension directly).
     """
-    if dim == 2:
-        _integrate_2d(dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
-                      x_ref, lim2, vlim, fnet, flags)
-    else:
-        _integrate_3d(dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
-                      x_ref, lim2, vlim, fnet, flags)
+    (_integrate_2d if dim == 2 else _integrate_3d)(dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx,
+                                                   damping, x_ref, lim2, vlim, fnet, flags)
 
 
 @njit(cache=True, parallel=True)
@@ -534,52 +526,71 @@ def _affine(P, dim, old, box):
             P[p, a] = box[a, 0] + (P[p, a] - old[a, 0]) * f
 
 
-@njit(cache=True)
-def _run(nsteps, dim, dt, P, r, minv, iinv, fext, pi, pj, g, sh, po,
-         istart, jstart, jidx, wcand, fw, box, box_ref, x_ref, wall_mode, wall_target, wall_vel, kn, ks, mu,
-         kw, damping, gain, vmax, wall_skin, lim2, vlim, fnet, wforce, wcount, area, box_at_force, flags,
-         affine=False):
-    """Advance up to ``nsteps`` steps; stop early when a list is due or on blow-up.
-
-    ``affine``: after the walls move, every particle is carried with them homothetically (the
-    affine first stage of a compaction, :func:`.procedures.compact`).
-
-    Returns the number of steps done. ``flags[0]``: 1 when the Verlet list is due (a particle
-    ``p`` moved more than its half skin ``sqrt(lim2[p])`` since the build), 2 when only the wall
-    candidates are (a wall moved ``wall_skin`` since they were chosen); ``flags[1]``: blow-up.
-    ``wforce``, ``wcount``, ``box_at_force`` hold the wall forces of the last step and the wall
-    positions they were computed at.
+def _make_run(DIM):
+    """The step loop for one dimension. ``DIM`` is a compile-time constant (a closure value,
+    which numba's branch pruning resolves before typing), so a run compiles only its own
+    dimension's force and integration kernels: half the cold-start compile of a 2D run.
     """
-    flags[0] = 0
-    flags[1] = 0
-    done = 0
-    old = box.copy()
-    for _ in range(nsteps):
-        wmove = 0.0
-        for a in range(dim):
-            for s in range(2):
-                dd = abs(box[a, s] - box_ref[a, s])
-                if dd > wmove:
-                    wmove = dd
-        if wmove >= wall_skin:
-            flags[0] = 2
-            break
-        _pair_forces(dim, dt, P, pi, pj, g, sh, po, kn, ks, mu)
-        _wall_forces(dim, P, r, box, wcand, fw, kw, wforce, wcount)
-        for a in range(dim):
-            box_at_force[a, 0] = box[a, 0]
-            box_at_force[a, 1] = box[a, 1]
-        _integrate(dim, dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
-                   x_ref, lim2, vlim, fnet, flags)
-        if affine:
-            old[:] = box
-        _move_walls(dim, dt, box, wall_mode, wall_target, wall_vel, wforce, wcount, kw, gain, vmax, area)
-        if affine:
-            _affine(P, dim, old, box)
-        done += 1
-        if flags[1] != 0 or flags[0] != 0:
-            break
-    return done
+
+    @njit(cache=True)
+    def _run(nsteps, dim, dt, P, r, minv, iinv, fext, pi, pj, g, sh, po,
+             istart, jstart, jidx, wcand, fw, box, box_ref, x_ref, wall_mode, wall_target, wall_vel, kn, ks, mu,
+             kw, damping, gain, vmax, wall_skin, lim2, vlim, fnet, wforce, wcount, area, box_at_force, flags,
+             affine=False):
+        """Advance up to ``nsteps`` steps; stop early when a list is due or on blow-up.
+
+        ``affine``: after the walls move, every particle is carried with them homothetically (the
+        affine first stage of a compaction, :func:`.procedures.compact`).
+
+        Returns the number of steps done. ``flags[0]``: 1 when the Verlet list is due (a particle
+        ``p`` moved more than its half skin ``sqrt(lim2[p])`` since the build), 2 when only the wall
+        candidates are (a wall moved ``wall_skin`` since they were chosen); ``flags[1]``: blow-up.
+        ``wforce``, ``wcount``, ``box_at_force`` hold the wall forces of the last step and the wall
+        positions they were computed at.
+        """
+        flags[0] = 0
+        flags[1] = 0
+        done = 0
+        old = box.copy()
+        for _ in range(nsteps):
+            wmove = 0.0
+            for a in range(dim):
+                for s in range(2):
+                    dd = abs(box[a, s] - box_ref[a, s])
+                    if dd > wmove:
+                        wmove = dd
+            if wmove >= wall_skin:
+                flags[0] = 2
+                break
+            if DIM == 2:
+                _pair_forces_2d(dt, P, pi, pj, g, sh, po, kn, ks, mu)
+            else:
+                _pair_forces_3d(dt, P, pi, pj, g, sh, po, kn, ks, mu)
+            _wall_forces(dim, P, r, box, wcand, fw, kw, wforce, wcount)
+            for a in range(dim):
+                box_at_force[a, 0] = box[a, 0]
+                box_at_force[a, 1] = box[a, 1]
+            if DIM == 2:
+                _integrate_2d(dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
+                              x_ref, lim2, vlim, fnet, flags)
+            else:
+                _integrate_3d(dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
+                              x_ref, lim2, vlim, fnet, flags)
+            if affine:
+                old[:] = box
+            _move_walls(dim, dt, box, wall_mode, wall_target, wall_vel, wforce, wcount, kw, gain, vmax, area)
+            if affine:
+                _affine(P, dim, old, box)
+            done += 1
+            if flags[1] != 0 or flags[0] != 0:
+                break
+        return done
+
+    return _run
+
+
+#: The step loop of each dimension, ``RUN[dim](nsteps, dim, ...)`` (see :func:`_make_run`).
+RUN = {2: _make_run(2), 3: _make_run(3)}
 
 
 @njit(cache=True)

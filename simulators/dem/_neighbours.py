@@ -222,69 +222,79 @@ def _wide_pairs(dim, x, hr, wide, widx, kreach, cid, ncell, start, order):
     return keys // n, keys % n
 
 
-@njit(cache=True, parallel=True)
-def _cell_pairs(dim, x, hr, wide, widx, kreach, lo, inv, ncell):
-    """Sorted pairs (i<j) with ``|x_j - x_i| < hr_i + hr_j`` by a cell list (cells >= the
-    largest cutoff between two particles that are not wide).
+def _make_cell_pairs(DIM):
+    """The cell-list pair search for one dimension (``DIM`` a compile-time constant, as the run
+    kernel's: a 2D run does not compile the 3D scan)."""
 
-    ``hr``: radius plus half skin of each particle. One distance pass: each particle that is
-    not wide writes its sorted neighbours that are not wide into a slot sized by the occupancy
-    of its 3^dim cells; the pairs with a wide particle come from :func:`_wide_pairs`; each
-    particle's two sorted runs are then merged into the packed list.
-    """
-    n = x.shape[0]
-    cid, start, order = _bin(dim, x, lo, inv, ncell)
-    slot = np.zeros(n + 1, np.int64)
-    for i in prange(n):
-        slot[i + 1] = 0 if wide[i] else _capacity(i, dim, cid, ncell, start)
-    for p in range(n):
-        slot[p + 1] += slot[p]
-    xs = np.empty((n, dim))
-    rs = np.empty(n)
-    ws = np.empty(n, np.uint8)
-    for q in prange(n):
-        p = order[q]
-        for a in range(dim):
-            xs[q, a] = x[p, a]
-        rs[q] = hr[p]
-        ws[q] = wide[p]
-    buf = np.empty(slot[n], np.int64)
-    counts = np.zeros(n, np.int64)
-    if dim == 2:
+    @njit(cache=True, parallel=True)
+    def _cell_pairs(dim, x, hr, wide, widx, kreach, lo, inv, ncell):
+        """Sorted pairs (i<j) with ``|x_j - x_i| < hr_i + hr_j`` by a cell list (cells >= the
+        largest cutoff between two particles that are not wide).
+
+        ``hr``: radius plus half skin of each particle. One distance pass: each particle that is
+        not wide writes its sorted neighbours that are not wide into a slot sized by the occupancy
+        of its 3^dim cells; the pairs with a wide particle come from :func:`_wide_pairs`; each
+        particle's two sorted runs are then merged into the packed list.
+        """
+        n = x.shape[0]
+        cid, start, order = _bin(dim, x, lo, inv, ncell)
+        slot = np.zeros(n + 1, np.int64)
         for i in prange(n):
-            if not wide[i]:
-                counts[i] = _scan_2d(i, x, hr[i], cid, ncell, start, order, xs, rs, ws, buf, slot[i])
-    else:
+            slot[i + 1] = 0 if wide[i] else _capacity(i, dim, cid, ncell, start)
+        for p in range(n):
+            slot[p + 1] += slot[p]
+        xs = np.empty((n, dim))
+        rs = np.empty(n)
+        ws = np.empty(n, np.uint8)
+        for q in prange(n):
+            p = order[q]
+            for a in range(dim):
+                xs[q, a] = x[p, a]
+            rs[q] = hr[p]
+            ws[q] = wide[p]
+        buf = np.empty(slot[n], np.int64)
+        counts = np.zeros(n, np.int64)
+        if DIM == 2:
+            for i in prange(n):
+                if not wide[i]:
+                    counts[i] = _scan_2d(i, x, hr[i], cid, ncell, start, order, xs, rs, ws, buf, slot[i])
+        else:
+            for i in prange(n):
+                if not wide[i]:
+                    counts[i] = _scan_3d(i, x, hr[i], cid, ncell, start, order, xs, rs, ws, buf, slot[i])
+        wa, wb = _wide_pairs(dim, x, hr, wide, widx, kreach, cid, ncell, start, order)
+        wst = np.zeros(n + 1, np.int64)
+        for t in range(wa.shape[0]):
+            wst[wa[t] + 1] += 1
+        for p in range(n):
+            wst[p + 1] += wst[p]
+        offs = np.zeros(n + 1, np.int64)
+        for p in range(n):
+            offs[p + 1] = offs[p] + counts[p] + (wst[p + 1] - wst[p])
+        out_j = np.empty(offs[n], np.int64)
+        out_i = np.empty(offs[n], np.int64)
         for i in prange(n):
-            if not wide[i]:
-                counts[i] = _scan_3d(i, x, hr[i], cid, ncell, start, order, xs, rs, ws, buf, slot[i])
-    wa, wb = _wide_pairs(dim, x, hr, wide, widx, kreach, cid, ncell, start, order)
-    wst = np.zeros(n + 1, np.int64)
-    for t in range(wa.shape[0]):
-        wst[wa[t] + 1] += 1
-    for p in range(n):
-        wst[p + 1] += wst[p]
-    offs = np.zeros(n + 1, np.int64)
-    for p in range(n):
-        offs[p + 1] = offs[p] + counts[p] + (wst[p + 1] - wst[p])
-    out_j = np.empty(offs[n], np.int64)
-    out_i = np.empty(offs[n], np.int64)
-    for i in prange(n):
-        b = slot[i]
-        e = b + counts[i]
-        u = wst[i]
-        ue = wst[i + 1]
-        o = offs[i]
-        while b < e or u < ue:
-            if u >= ue or (b < e and buf[b] < wb[u]):
-                out_j[o] = buf[b]
-                b += 1
-            else:
-                out_j[o] = wb[u]
-                u += 1
-            out_i[o] = i
-            o += 1
-    return out_i, out_j
+            b = slot[i]
+            e = b + counts[i]
+            u = wst[i]
+            ue = wst[i + 1]
+            o = offs[i]
+            while b < e or u < ue:
+                if u >= ue or (b < e and buf[b] < wb[u]):
+                    out_j[o] = buf[b]
+                    b += 1
+                else:
+                    out_j[o] = wb[u]
+                    u += 1
+                out_i[o] = i
+                o += 1
+        return out_i, out_j
+
+    return _cell_pairs
+
+
+#: The cell-list pair search of each dimension, ``CELL_PAIRS[dim](dim, ...)``.
+CELL_PAIRS = {2: _make_cell_pairs(2), 3: _make_cell_pairs(3)}
 
 
 @njit(cache=True)
@@ -376,7 +386,7 @@ def build_pairs(x: np.ndarray, r: np.ndarray, skin: float, method: str,
     widx = np.flatnonzero(wide).astype(np.int64)
     side = float(np.min(span / ncell))
     kreach = np.ceil((hr[widx] + float(hr.max())) / side).astype(np.int64)
-    return _cell_pairs(dim, x, hr, wide.astype(np.uint8), widx, kreach, lo, inv.astype(np.float64), ncell)
+    return CELL_PAIRS[dim](dim, x, hr, wide.astype(np.uint8), widx, kreach, lo, inv.astype(np.float64), ncell)
 
 
 def wall_candidates(x: np.ndarray, r: np.ndarray, box: np.ndarray, skin) -> np.ndarray:

@@ -322,7 +322,7 @@ class DEMState:
 
     def _run(self, left: int) -> None:
         while left > 0:
-            done = K._run(left, self.dim, self.dt, self.P, self.r, self.minv, self.iinv,
+            done = K.RUN[self.dim](left, self.dim, self.dt, self.P, self.r, self.minv, self.iinv,
                           self.fext, self.pi, self.pj, self.g, self.sh, self.po, self.istart, self.jstart, self.jidx, self.wcand, self.fw, self.box, self.box_ref,
                           self.x_ref, self.wall_mode, self.wall_target, self.wall_vel, self.kn, self.ks,
                           self.mu, self.kw, self.damping, float(self.opts["servo_gain"]), self.vmax,
