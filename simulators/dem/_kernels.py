@@ -577,7 +577,9 @@ def _make_run(DIM):
                 _integrate_3d(dt, P, minv, iinv, fext, fw, po, istart, jstart, jidx, damping,
                               x_ref, lim2, vlim, fnet, flags)
             if affine:
-                old[:] = box
+                for a in range(dim):  # by element: a slice copy would compile numba's shape-error text (~5 s)
+                    old[a, 0] = box[a, 0]
+                    old[a, 1] = box[a, 1]
             _move_walls(dim, dt, box, wall_mode, wall_target, wall_vel, wforce, wcount, kw, gain, vmax, area)
             if affine:
                 _affine(P, dim, old, box)

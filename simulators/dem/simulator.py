@@ -29,7 +29,7 @@ from ..labtests import LabTest
 from ..packing import Packing
 from ..results import TestOutcome
 from ..spec import PackingSpec, ProgressFn, TestParams
-from . import generate, procedures
+from . import generate, procedures, warmup
 from .options import resolve
 from .state import DEMState
 
@@ -55,6 +55,7 @@ class NumbaDEM(Simulator):
         self.check_dim(spec.dim)
         self.check_memory(spec.n, spec.dim)
         opts = resolve(spec.options)
+        warmup.ahead(spec.dim)  # a cold cache: the step loop compiles on the other core meanwhile
         return self._make_packing(spec, opts, progress)
 
     def _make_packing(self, spec: PackingSpec, opts: dict, progress: ProgressFn | None) -> Packing:
@@ -82,6 +83,7 @@ class NumbaDEM(Simulator):
         steps and time.
         """
         opts = resolve(params.options)
+        warmup.ahead(packing.dim)
         t0 = time.perf_counter()
         stress = packing.stress if params.stress is None else float(params.stress)
         material = params.material(packing.material)
