@@ -10,6 +10,8 @@ built here too."""
 
 from __future__ import annotations
 
+import types
+
 import numpy as np
 from numba import njit, prange
 from scipy.spatial import cKDTree
@@ -222,11 +224,30 @@ def _wide_pairs(dim, x, hr, wide, widx, kreach, cid, ncell, start, order):
     return keys // n, keys % n
 
 
-def _make_cell_pairs(DIM):
-    """The cell-list pair search for one dimension (``DIM`` a compile-time constant, as the run
-    kernel's: a 2D run does not compile the 3D scan)."""
+def _serial_twin(kernel, **options):
+    """A serial (``parallel=False``) compile of ``kernel``'s Python function under its own name, so
+    that numba caches the two apart (its cache files are named by the function's qualname)."""
+    f = kernel.py_func
+    g = types.FunctionType(f.__code__, f.__globals__, f.__name__ + "_serial", f.__defaults__, f.__closure__)
+    g.__qualname__ = f.__qualname__ + "_serial"
+    g.__doc__ = f.__doc__
+    return njit(cache=True, **options)(g)
 
-    @njit(cache=True, parallel=True)
+
+#: :func:`_wide_pairs` without threads (``prange`` runs as ``range``).
+_wide_pairs_serial = _serial_twin(_wide_pairs)
+
+
+def _make_cell_pairs(DIM, PARALLEL):
+    """The cell-list pair search for one dimension, threaded or not.
+
+    ``DIM`` and ``PARALLEL`` are compile-time constants (closure values, resolved by numba's
+    branch pruning before typing): a 2D run does not compile the 3D scan, and a run on one thread
+    (every run below ``state.SERIAL_BELOW`` particles) does not compile the threaded search,
+    whose parallel lowering costs several seconds of a cold start. Both give the same list.
+    """
+
+    @njit(cache=True, parallel=PARALLEL)
     def _cell_pairs(dim, x, hr, wide, widx, kreach, lo, inv, ncell):
         """Sorted pairs (i<j) with ``|x_j - x_i| < hr_i + hr_j`` by a cell list (cells >= the
         largest cutoff between two particles that are not wide).
@@ -262,7 +283,10 @@ def _make_cell_pairs(DIM):
             for i in prange(n):
                 if not wide[i]:
                     counts[i] = _scan_3d(i, x, hr[i], cid, ncell, start, order, xs, rs, ws, buf, slot[i])
-        wa, wb = _wide_pairs(dim, x, hr, wide, widx, kreach, cid, ncell, start, order)
+        if PARALLEL:
+            wa, wb = _wide_pairs(dim, x, hr, wide, widx, kreach, cid, ncell, start, order)
+        else:
+            wa, wb = _wide_pairs_serial(dim, x, hr, wide, widx, kreach, cid, ncell, start, order)
         wst = np.zeros(n + 1, np.int64)
         for t in range(wa.shape[0]):
             wst[wa[t] + 1] += 1
@@ -293,8 +317,8 @@ def _make_cell_pairs(DIM):
     return _cell_pairs
 
 
-#: The cell-list pair search of each dimension, ``CELL_PAIRS[dim](dim, ...)``.
-CELL_PAIRS = {2: _make_cell_pairs(2), 3: _make_cell_pairs(3)}
+#: The cell-list pair search of each dimension, threaded or not: ``CELL_PAIRS[dim, parallel](dim, ...)``.
+CELL_PAIRS = {(d, par): _make_cell_pairs(d, par) for d in (2, 3) for par in (False, True)}
 
 
 @njit(cache=True)
@@ -332,7 +356,7 @@ def _csr(n, pi, pj):
 
 
 def build_pairs(x: np.ndarray, r: np.ndarray, skin: float, method: str,
-                half_skins: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                half_skins: np.ndarray | None = None, parallel: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Sorted Verlet pairs ``(i, j)``, ``i < j``, ``|x_j - x_i| < r_i + r_j + h_i + h_j``.
 
     Parameters
@@ -347,6 +371,9 @@ def build_pairs(x: np.ndarray, r: np.ndarray, skin: float, method: str,
         Per-particle half skins ``h_i >= skin / 2``, m. The few particles above ``skin / 2``
         ("wide": rattlers given room to move, :class:`.state.DEMState`) are searched apart,
         over as many cells as their reach needs, so the cells stay sized by the base skin.
+    parallel : bool
+        Whether the cell search is the threaded compile (the same list either way; a
+        one-thread run asks for the serial one, which compiles faster).
 
     Returns
     -------
@@ -386,7 +413,7 @@ def build_pairs(x: np.ndarray, r: np.ndarray, skin: float, method: str,
     widx = np.flatnonzero(wide).astype(np.int64)
     side = float(np.min(span / ncell))
     kreach = np.ceil((hr[widx] + float(hr.max())) / side).astype(np.int64)
-    return CELL_PAIRS[dim](dim, x, hr, wide.astype(np.uint8), widx, kreach, lo, inv.astype(np.float64), ncell)
+    return CELL_PAIRS[dim, bool(parallel)](dim, x, hr, wide.astype(np.uint8), widx, kreach, lo, inv.astype(np.float64), ncell)
 
 
 def wall_candidates(x: np.ndarray, r: np.ndarray, box: np.ndarray, skin) -> np.ndarray:

@@ -210,7 +210,8 @@ class DEMState:
     def _rebuild(self) -> None:
         # a contiguous copy of the positions: the builders are compiled for C-ordered arrays
         x = np.ascontiguousarray(self.x)
-        ni, nj = build_pairs(x, self.r, self.skin, self.opts["neighbour"], self.h)
+        ni, nj = build_pairs(x, self.r, self.skin, self.opts["neighbour"], self.h,
+                             parallel=self.governor.most > 1)
         self.sh = merge_history_rows(self.pi, self.pj, self.sh, ni, nj)
         self.pi, self.pj = ni, nj
         m = len(ni)
