@@ -7,7 +7,8 @@ wall kernels it calls). On a machine with a second core, :func:`ahead` starts a 
 Python that compiles the step loop first: it steps a tiny packing whose Verlet list comes from
 scipy (option ``neighbour = "kdtree"``), so it needs none of the cell-list kernels. Numba
 writes what it compiles to its on-disk cache (``NUMBA_CACHE_DIR`` or ``__pycache__``), and when
-this process reaches the step loop numba loads it from there instead of compiling it again.
+this process reaches the step loop it waits for that process (:func:`settle`, called by
+:meth:`.state.DEMState.run`) and numba loads the loop from there instead of compiling it again.
 
 Only the cache files are shared. Numba writes each file whole, so a lost race costs one
 compile, never a wrong kernel. Results are unaffected: the kernels are the same functions
@@ -25,6 +26,7 @@ import sys
 import numpy as np
 
 _started: set[int] = set()
+_running: dict[int, subprocess.Popen] = {}
 
 
 def step_loop_cached(dim: int) -> bool:
@@ -50,17 +52,30 @@ def ahead(dim: int) -> subprocess.Popen | None:
     """Start compiling the step loop of ``dim`` in a background process, if it is worth it.
 
     It is worth it once per process and dimension, when the step loop is not cached, the machine
-    has a second core and ``STIFFCAL_NO_WARMUP`` is unset. Returns the process (or ``None``).
-    The caller never waits for it.
+    has a second core and ``STIFFCAL_NO_WARMUP`` is unset. Returns the process (or ``None``);
+    the first step of a run of ``dim`` waits for it (:func:`settle`).
     """
     if dim in _started or os.environ.get("STIFFCAL_NO_WARMUP") or (os.cpu_count() or 1) < 2:
         return None
     _started.add(dim)
     if step_loop_cached(dim):
         return None
-    return subprocess.Popen([sys.executable, "-m", "simulators.dem.warmup", str(int(dim))],
+    proc = subprocess.Popen([sys.executable, "-m", "simulators.dem.warmup", str(int(dim))],
                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, close_fds=True)
+    _running[dim] = proc
+    return proc
+
+
+def settle(dim: int, timeout: float = 120.0) -> None:
+    """Wait (at most ``timeout`` s) for a background compile of the step loop of ``dim`` started
+    by this process, before the loop's first call: loading it beats compiling it a second time."""
+    proc = _running.pop(dim, None)
+    if proc is not None:
+        try:
+            proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            pass
 
 
 def tiny_state(dim: int):

@@ -69,3 +69,13 @@ def test_usage_error_and_switch(monkeypatch):
     monkeypatch.setenv("STIFFCAL_NO_WARMUP", "1")
     monkeypatch.setattr(warmup, "_started", set())
     assert warmup.ahead(2) is None and warmup._started == set()
+
+
+def test_settle_waits_for_the_background_compile():
+    from simulators.dem import warmup
+
+    proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(0.5)"])
+    warmup._running[3] = proc
+    warmup.settle(3)
+    assert proc.returncode == 0 and 3 not in warmup._running
+    warmup.settle(3)  # nothing running: returns at once
