@@ -51,5 +51,7 @@ def test_soft_calibration_warns_of_negative_porosity(tmp_path):
 def test_clean_calibration_has_no_warning(packing2d, tmp_path):
     s, res, last = _calibrate(packing2d, tmp_path, 2e7)
     assert res.success
+    # the confining stress as the calibration passes it (s.stress): 2e7 is exactly 20 x 1 MPa, the
+    # range's edge, where a stress read off the curve (1 MPa + rounding) would tip it over
     assert calibration_warnings(res, last, target=Target(E=2e7, nu=0.15, convention="intrinsic"),
-                                friction=s.friction) == []
+                                friction=s.friction, stress=s.stress) == []
