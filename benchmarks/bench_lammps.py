@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import platform
 import resource
 import time
 
@@ -41,18 +40,9 @@ from simulators.measure import measure_elastic
 from simulators.packing import Material, Packing
 from simulators.spec import PackingSpec, RadiusSpec, TestParams
 
+from _machine import cpu_model  # benchmarks/ is on the path when a script runs
+
 LOOSE = {"eq_stress_tol": 1e-2, "eq_unbalanced_tol": 1e-3, "eq_min_steps": 200}
-
-
-def cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def dense_packing(dim: int, n: int, seed: int = 1) -> Packing:

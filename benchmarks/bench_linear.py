@@ -37,6 +37,8 @@ import time
 
 import numpy as np
 
+from _machine import cpu_model  # benchmarks/ is on the path when a script runs
+
 KN, KS = 1e8, 5e7
 
 #: Default sizes: 2k to 1e6.
@@ -86,20 +88,6 @@ def dem_packing(dim: int, n: int):
     spec = PackingSpec(dim=dim, n=n, radius=RadiusSpec("uniform", 0.08, 0.12), seed=1,  # paper-like
                        material=Material(kn=KN, ks=KS, friction=0.1))
     return NumbaDEM().make_packing(spec)
-
-
-def cpu_name() -> str:
-    """The CPU's model name (``/proc/cpuinfo``) and core count."""
-    name = "unknown CPU"
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    name = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return f"{name}, {os.cpu_count()} cores"
 
 
 def _warm_up(dim: int) -> None:
@@ -180,7 +168,7 @@ def main() -> None:
     if args.one:
         print(json.dumps(one(*json.loads(args.one))))
         return
-    print(f"# {cpu_name()}; load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}; "
+    print(f"# {cpu_model()}, {os.cpu_count()} cores; load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}; "
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}", flush=True)
     for f in args.packing:
         for s in args.solvers:

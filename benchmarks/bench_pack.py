@@ -31,18 +31,9 @@ import subprocess
 import sys
 import time
 
+from _machine import cpu_model  # benchmarks/ is on the path when a script runs
+
 HERE = os.path.dirname(os.path.abspath(__file__))
-
-
-def cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return "unknown CPU"
 
 
 def _peak_gib() -> float:

@@ -18,8 +18,9 @@ from __future__ import annotations
 import argparse
 import multiprocessing as mp
 import os
-import platform
 import time
+
+from _machine import cpu_model  # benchmarks/ is on the path when a script runs
 
 
 def _busy(stop) -> None:  # pragma: no cover - a load generator
@@ -27,16 +28,6 @@ def _busy(stop) -> None:  # pragma: no cover - a load generator
     while not stop.is_set():
         for _ in range(100000):
             x += 1
-
-
-def _cpu() -> str:
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def main() -> None:
@@ -57,7 +48,7 @@ def main() -> None:
     spec = PackingSpec(dim=a.dim, n=a.n, radius=RadiusSpec("uniform", 0.08, 0.12), stress=1e5, seed=1,
                        material=Material(kn=1e7, ks=5e6, friction=0.3))
     packing = sim.make_packing(spec)
-    print(f"# {_cpu()}, {os.cpu_count()} cores, numba pool {pool}; {a.dim}D, {packing.n} particles, "
+    print(f"# {cpu_model()}, {os.cpu_count()} cores, numba pool {pool}; {a.dim}D, {packing.n} particles, "
           "fixed_lateral test (ramp, equilibrium, loading)")
     cases = {"threads=1": {"threads": 1}, f"threads={pool}": {"threads": pool}, "default": {}}
     for state in ("idle", "one core busy"):
