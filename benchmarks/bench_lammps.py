@@ -19,9 +19,10 @@ Cases
 * ``--big N``: instead, one 3D evaluation of N spheres (default 1e5) through LAMMPS on 2 ranks:
   wall time and the peak resident memory of each rank (``RUSAGE_CHILDREN``). The packing is a
   numba-compacted 3D packing of N / 12 spheres tiled 3 x 2 x 2 (the tiles' seams settle in the
-  re-equilibration; tiling is only a way to have a large jammed packing in minutes).
+  re-equilibration; tiling is only a way to have a large jammed packing in minutes). The
+  ``step`` case tiles the same way above ``TILE_ABOVE`` particles (2 x 2 (x 2) tiles of N / 2**dim).
 
-Usage: ``nice -n 10 python benchmarks/bench_lammps.py [--quick | --sizes 2000 | --no-eval | --big [N]]``
+Usage: ``python benchmarks/bench_lammps.py [--quick | --sizes 2000 | --dims 3 | --no-eval | --big [N]]``
 (``--quick``: N = 2k, 8k). The machine is shared: compare engines only within one run.
 """
 
@@ -66,22 +67,40 @@ def step_ns(sim, p: Packing, options: dict) -> tuple[float, int]:
                         options={**LOOSE, **options})
     res = sim.run_tests(p, ("fixed_lateral", "constant_stress"), params)["constant_stress"]
     n = res.extra["loading_steps"]
-    return 1e9 * res.wall_time / (n * p.n), n
+    return 1e9 * res.wall_time / (n * p.n), n, res.extra.get("rebuilds")
+
+
+#: above this N the ``step`` case tiles a packing of N / 2**dim particles 2 x 2 (x 2) instead of
+#: compacting N (the seams settle in the re-equilibration; the step's cost is what is timed)
+TILE_ABOVE = 40_000
+
+
+def step_packing(dim: int, n: int) -> Packing:
+    if n <= TILE_ABOVE:
+        return dense_packing(dim, n)
+    return tile(dense_packing(dim, int(math.ceil(n / 2**dim))), (2,) * dim)
 
 
 def step_case(dim: int, n: int) -> None:
     t = time.perf_counter()
-    p = dense_packing(dim, n)
+    p = step_packing(dim, n)
     tp = time.perf_counter() - t
     figs = []
+    builds = []
     for th in (1, 2):
-        ns, steps = step_ns(NumbaDEM(), p, {"threads": th})
+        ns, steps, nb = step_ns(NumbaDEM(), p, {"threads": th})
         figs.append(f"numba {th}t {ns:6.1f}")
+        builds.append(nb)
     for ranks in (1, 2):
-        ns, steps = step_ns(LammpsDEM(), p, {"ranks": ranks})
+        ns, steps, _ = step_ns(LammpsDEM(), p, {"ranks": ranks})
         figs.append(f"lammps {ranks}r {ns:6.1f}")
-    print(f"step   dim {dim} N {n:6d}: " + ", ".join(figs) + f" ns per particle-step ({steps} loading steps, "
-          f"porosity {p.porosity:.3f}, packing made in {tp:.1f} s)", flush=True)
+    ratios = (float(figs[2].split()[-1]) / float(figs[0].split()[-1]),
+              float(figs[3].split()[-1]) / float(figs[1].split()[-1]))
+    made = "tiled" if p.meta.get("tiled") else "made"
+    print(f"step   dim {dim} N {p.n:6d}: " + ", ".join(figs) + f" ns per particle-step; lammps/numba "
+          f"{ratios[0]:.1f}x (1 core), {ratios[1]:.1f}x (2 cores) ({steps} loading steps, numba list "
+          f"builds {builds[0]}/{builds[1]}, porosity {p.porosity:.3f}, packing {made} in {tp:.1f} s)",
+          flush=True)
 
 
 def eval_case(label: str, p: Packing) -> None:
@@ -127,6 +146,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="N = 2k, 8k only")
     ap.add_argument("--sizes", help="comma-separated N instead")
+    ap.add_argument("--dims", default="2,3", help="comma-separated dimensions of the step case")
     ap.add_argument("--no-eval", action="store_true", help="skip the evaluation wall times")
     ap.add_argument("--big", nargs="?", const=100_000, type=int, metavar="N",
                     help="instead, one 3D evaluation of N spheres on 2 ranks (default 1e5)")
@@ -138,7 +158,7 @@ def main() -> None:
     ns = (2000, 8000) if args.quick else (2000, 8000, 32000)
     if args.sizes:
         ns = tuple(int(v) for v in args.sizes.split(","))
-    for dim in (2, 3):
+    for dim in (int(v) for v in args.dims.split(",")):
         for n in ns:
             step_case(dim, n)
     if args.no_eval:
