@@ -17,6 +17,44 @@ import numpy as np
 from numba import njit, prange
 
 
+@njit(cache=True, error_model="numpy")
+def _contact_row(c, r, n, t, nxt, ai, aj, Vi, Vj, kn, ks, g, ci, cj):  # pragma: no cover - compiled
+    """Fill ``ci``, ``cj`` (shape (ndp,)) with strain row ``r`` of contact ``c``; return its
+    weight (0: the row is absent). Rows: 0 normal, 1..nt tangential, nt+1..2nt geometric."""
+    dim = n.shape[1]
+    nt = t.shape[1]
+    nr = Vi.shape[1]
+    for a in range(dim + nr):
+        ci[a] = 0.0
+        cj[a] = 0.0
+    if r == 0:
+        for a in range(dim):
+            ci[a] = -n[c, a]
+            cj[a] = n[c, a]
+        return kn
+    if r <= nt:
+        k = r - 1
+        for a in range(dim):
+            ci[a] = -t[c, k, a]
+            cj[a] = t[c, k, a]
+        for b in range(nr):
+            si = 0.0
+            sj = 0.0
+            for a in range(nr):
+                si += nxt[c, k, a] * Vi[c, a, b]
+                sj += nxt[c, k, a] * Vj[c, a, b]
+            ci[dim + b] = -ai[c] * si
+            cj[dim + b] = -aj[c] * sj
+        return ks
+    k = r - 1 - nt
+    if g[c] == 0.0:
+        return 0.0
+    for a in range(dim):
+        ci[a] = -t[c, k, a]
+        cj[a] = t[c, k, a]
+    return -g[c]
+
+
 @njit(cache=True, parallel=True, error_model="numpy")
 def contact_blocks_kernel(n, t, nxt, ai, aj, Vi, Vj, kn, ks, g, out):  # pragma: no cover - compiled
     """Fill ``out[c] = (K_ii, K_ij, K_jj)`` of every contact ``c``.
@@ -36,36 +74,9 @@ def contact_blocks_kernel(n, t, nxt, ai, aj, Vi, Vj, kn, ks, g, out):  # pragma:
         ci = np.zeros(ndp)
         cj = np.zeros(ndp)
         for r in range(1 + 2 * nt):
-            for a in range(ndp):
-                ci[a] = 0.0
-                cj[a] = 0.0
-            if r == 0:
-                w = kn
-                for a in range(dim):
-                    ci[a] = -n[c, a]
-                    cj[a] = n[c, a]
-            elif r <= nt:
-                k = r - 1
-                w = ks
-                for a in range(dim):
-                    ci[a] = -t[c, k, a]
-                    cj[a] = t[c, k, a]
-                for b in range(nr):
-                    si = 0.0
-                    sj = 0.0
-                    for a in range(nr):
-                        si += nxt[c, k, a] * Vi[c, a, b]
-                        sj += nxt[c, k, a] * Vj[c, a, b]
-                    ci[dim + b] = -ai[c] * si
-                    cj[dim + b] = -aj[c] * sj
-            else:
-                k = r - 1 - nt
-                w = -g[c]
-                if w == 0.0:
-                    continue
-                for a in range(dim):
-                    ci[a] = -t[c, k, a]
-                    cj[a] = t[c, k, a]
+            w = _contact_row(c, r, n, t, nxt, ai, aj, Vi, Vj, kn, ks, g, ci, cj)
+            if w == 0.0:
+                continue
             for a in range(ndp):
                 wa_i = w * ci[a]
                 wa_j = w * cj[a]
@@ -73,3 +84,47 @@ def contact_blocks_kernel(n, t, nxt, ai, aj, Vi, Vj, kn, ks, g, out):  # pragma:
                     out[c, 0, a, b] += wa_i * ci[b]
                     out[c, 1, a, b] += wa_i * cj[b]
                     out[c, 2, a, b] += wa_j * cj[b]
+
+
+@njit(cache=True, error_model="numpy")
+def diagonal_blocks_kernel(i, j, n, t, nxt, ai, aj, Vi, Vj, kn, ks, g, out):  # pragma: no cover - compiled
+    """Add the blocks ``K_ii`` of every contact ``c = (i[c], j[c])`` to ``out[i[c]]`` and
+    ``K_jj`` to ``out[j[c]]`` (serial: no two contacts race for a particle).
+
+    Parameters
+    ----------
+    i, j : (C,) particles of each contact; the other inputs as :func:`contact_blocks_kernel`
+    out : (N, ndp, ndp) per-particle blocks, added to
+    """
+    C, dim = n.shape
+    nt = t.shape[1]
+    nr = Vi.shape[1]
+    ndp = dim + nr
+    ci = np.zeros(ndp)
+    cj = np.zeros(ndp)
+    for c in range(C):
+        p, q = i[c], j[c]
+        for r in range(1 + 2 * nt):
+            w = _contact_row(c, r, n, t, nxt, ai, aj, Vi, Vj, kn, ks, g, ci, cj)
+            if w == 0.0:
+                continue
+            for a in range(ndp):
+                wa_i = w * ci[a]
+                wa_j = w * cj[a]
+                for b in range(ndp):
+                    out[p, a, b] += wa_i * ci[b]
+                    out[q, a, b] += wa_j * cj[b]
+
+
+@njit(cache=True)
+def add_diagonal_kernel(i, j, blocks, out):  # pragma: no cover - compiled
+    """``out[i[c]] += blocks[c, 0]``, ``out[j[c]] += blocks[c, 2]`` for every contact ``c``
+    (serial). ``blocks`` (C, 3, ndp, ndp), ``out`` (N, ndp, ndp)."""
+    C = blocks.shape[0]
+    ndp = blocks.shape[2]
+    for c in range(C):
+        p, q = i[c], j[c]
+        for a in range(ndp):
+            for b in range(ndp):
+                out[p, a, b] += blocks[c, 0, a, b]
+                out[q, a, b] += blocks[c, 2, a, b]

@@ -75,12 +75,37 @@ def diagonal_blocks(net: ContactNetwork, contacts: np.ndarray, kn: float, ks: fl
         Blocks over (translations m, rotations rad); N/m, N, N m.
     """
     N, ndp = net.n, net.dim + nrot_of(net.dim)
-    out = np.zeros((N, ndp * ndp))
     compiled = int(np.count_nonzero(contacts)) >= NUMBA_MIN_CONTACTS
+    if compiled:
+        from ._kernels import diagonal_blocks_kernel
+
+        out3 = np.zeros((N, ndp, ndp))
+        for idx in chunks(np.flatnonzero(contacts)):
+            sub = chunk_network(net, idx)
+            diagonal_blocks_kernel(sub.i, sub.j, *_kernel_inputs(sub, kn, ks, basis, geometric), out3)
+        return out3
+    out = np.zeros((N, ndp * ndp))
     for idx in chunks(np.flatnonzero(contacts)):
         sub = chunk_network(net, idx)
-        _add_diagonal(out, sub, contact_blocks(sub, kn, ks, basis, geometric, compiled))
+        _add_diagonal(out, sub, contact_blocks(sub, kn, ks, basis, geometric, False))
     return out.reshape(N, ndp, ndp)
+
+
+def _kernel_inputs(sub: ContactNetwork, kn: float, ks: float, basis: np.ndarray, geometric: bool):
+    """The arrays and scalars the kernels of :mod:`._kernels` take for the contacts of ``sub``:
+    ``(n, t, nxt, ai, aj, Vi, Vj, kn, ks, g)``."""
+    dim, C = sub.dim, sub.m
+    n = np.ascontiguousarray(sub.normals)
+    t = np.ascontiguousarray(tangent_basis(n))
+    if dim == 2:
+        nxt = np.ones((C, 1, 1))
+    else:
+        nxt = np.ascontiguousarray(np.stack([t[:, 1], -t[:, 0]], axis=1))
+    ai, aj = sub.arms
+    g = sub.fn / sub.distance if geometric else np.zeros(C)
+    return (n, t, nxt, np.ascontiguousarray(ai), np.ascontiguousarray(aj),
+            np.ascontiguousarray(basis[sub.i]), np.ascontiguousarray(basis[sub.j]),
+            float(kn), float(ks), np.ascontiguousarray(g, dtype=float))
 
 
 def contact_blocks(sub: ContactNetwork, kn: float, ks: float, basis: np.ndarray,
@@ -99,30 +124,29 @@ def contact_blocks(sub: ContactNetwork, kn: float, ks: float, basis: np.ndarray,
         return np.stack([kl[:, :ndp, :ndp], kl[:, :ndp, ndp:], kl[:, ndp:, ndp:]], axis=1)
     from ._kernels import contact_blocks_kernel
 
-    n = np.ascontiguousarray(sub.normals)
-    t = np.ascontiguousarray(tangent_basis(n))
-    if dim == 2:
-        nxt = np.ones((C, 1, 1))
-    else:
-        nxt = np.ascontiguousarray(np.stack([t[:, 1], -t[:, 0]], axis=1))
-    ai, aj = sub.arms
-    g = sub.fn / sub.distance if geometric else np.zeros(C)
     out = np.zeros((C, 3, ndp, ndp))
-    contact_blocks_kernel(n, t, nxt, np.ascontiguousarray(ai), np.ascontiguousarray(aj),
-                          np.ascontiguousarray(basis[sub.i]), np.ascontiguousarray(basis[sub.j]),
-                          float(kn), float(ks), np.ascontiguousarray(g, dtype=float), out)
+    contact_blocks_kernel(*_kernel_inputs(sub, kn, ks, basis, geometric), out)
     return out
 
 
-def _add_diagonal(out: np.ndarray, sub: ContactNetwork, blocks: np.ndarray) -> None:
-    """``out[p] += `` the (i, i) and (j, j) blocks ``blocks[:, 0]``, ``blocks[:, 2]``, in place."""
+def _add_diagonal(out: np.ndarray, sub: ContactNetwork, blocks: np.ndarray, compiled: bool = False) -> None:
+    """``out[p] += `` the (i, i) and (j, j) blocks ``blocks[:, 0]``, ``blocks[:, 2]``, in place.
+
+    ``out`` has shape (N, ndp * ndp) or (N, ndp, ndp); ``compiled``: the serial numba scatter.
+    """
     C = len(blocks)
     if C == 0:
         return
-    vals = np.concatenate([blocks[:, 0].reshape(C, -1), blocks[:, 2].reshape(C, -1)])
-    idx = np.concatenate([sub.i, sub.j])
-    S = sp.csr_matrix((np.ones(2 * C), (idx, np.arange(2 * C))), shape=(len(out), 2 * C))
-    out += S @ vals
+    N = len(out)
+    if compiled:
+        from ._kernels import add_diagonal_kernel
+
+        add_diagonal_kernel(sub.i, sub.j, blocks, out.reshape(N, blocks.shape[2], blocks.shape[3]))
+        return
+    flat = out.reshape(N, -1)
+    bi, bj = blocks[:, 0].reshape(C, -1), blocks[:, 2].reshape(C, -1)
+    for e in range(flat.shape[1]):  # one entry of the blocks at a time
+        flat[:, e] += np.bincount(sub.i, bi[:, e], minlength=N) + np.bincount(sub.j, bj[:, e], minlength=N)
 
 
 @dataclass
@@ -217,7 +241,7 @@ def assemble_blocks(net: ContactNetwork, contacts: np.ndarray, walls: np.ndarray
         idx = c[s:s + CHUNK]
         sub = chunk_network(net, idx)
         kb = contact_blocks(sub, kn, ks, basis, geometric, compiled)
-        _add_diagonal(diag, sub, kb)
+        _add_diagonal(diag, sub, kb, compiled)
         up, lo = slot[N + s:N + s + len(idx)], slot[N + M + s:N + M + s + len(idx)]
         if dup:
             np.add.at(data, up, kb[:, 1])

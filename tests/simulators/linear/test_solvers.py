@@ -2,7 +2,8 @@
 
 * The scaled BSR particle matrix of :mod:`simulators.linear.blocks` is the energy Hessian of
   :func:`simulators.linear.assembly.assemble` (the reference global assembly), entry by entry.
-* The compiled contact kernel and the numpy rows give the same blocks.
+* The compiled contact kernel and the numpy rows give the same blocks, and the compiled
+  per-particle diagonal blocks (the stability filter's) the same sums.
 * AMG-preconditioned CG and the direct solve give the same slopes and lateral ratios (to 1e-8)
   on the session's compacted packings, with their rattlers and floating rotations.
 * AMG-CG iterations barely grow from a 500- to a 4000-sphere lattice, where Jacobi-CG's grow
@@ -16,6 +17,7 @@ import pytest
 
 from simulators.errors import SetupError
 from simulators.linear.assembly import assemble, contact_rows, n_dofs, nrot_of, wall_rows
+from simulators.linear import blocks as B
 from simulators.linear.blocks import chunk_network, contact_blocks
 from simulators.linear.network import network_from_packing
 from simulators.linear.solve import auto_method, solve_bordered
@@ -73,6 +75,29 @@ def test_compiled_blocks_match_numpy(packing3d):
     b = contact_blocks(sub, KN, KS, h.rot_basis, True, compiled=True)
     assert a.shape == (sub.m, 3, 6, 6)
     assert np.allclose(a, b, rtol=0, atol=1e-12 * np.abs(a).max())
+
+
+@pytest.mark.parametrize("which", ["packing2d", "packing3d"])
+def test_compiled_diagonal_blocks_match_numpy(which, request, monkeypatch):
+    """The per-particle sums of the compiled kernel (and of the compiled scatter) equal the
+    numpy blocks summed by an explicit loop over contacts."""
+    p = request.getfixturevalue(which)
+    net = network_from_packing(p)
+    h = assemble_network(net, KN, KS, KN).held
+    sub = chunk_network(net, np.flatnonzero(h.contacts))
+    kb = contact_blocks(sub, KN, KS, h.rot_basis, True, compiled=False)
+    ref = np.zeros((net.n,) + kb.shape[2:])
+    for c in range(sub.m):
+        ref[sub.i[c]] += kb[c, 0]
+        ref[sub.j[c]] += kb[c, 2]
+    tol = 1e-12 * np.abs(ref).max()
+    numpy_path = B.diagonal_blocks(net, h.contacts, KN, KS, h.rot_basis)
+    monkeypatch.setattr(B, "NUMBA_MIN_CONTACTS", 1)
+    compiled_path = B.diagonal_blocks(net, h.contacts, KN, KS, h.rot_basis)
+    scattered = np.zeros_like(ref)
+    B._add_diagonal(scattered, sub, kb, compiled=True)
+    for got in (numpy_path, compiled_path, scattered):
+        assert np.allclose(got, ref, rtol=0, atol=tol)
 
 
 @pytest.mark.parametrize("which", ["packing2d", "packing3d"])
