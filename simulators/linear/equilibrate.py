@@ -11,41 +11,123 @@ after every step.
 Contact law of the residual, the numba engine's: normal force ``Kn * overlap``; the stored shear
 force turns with the contact plane, takes the increment ``-Ks`` times the tangential displacement
 of the contact point, and is capped at ``friction * fn``. Torques ``-a n x Fs`` with
-``a = r - overlap/2``.
+``a = r - overlap/2``. The stored shear forces are a :class:`ShearHistory` (sorted pair keys,
+looked up with ``np.searchsorted``).
+
+The iteration:
+
+* a first-order start (the box dilated so the mean overlap fits the new ``Kn``);
+* inexact Newton steps: the linear solve to :data:`NEWTON_RTOL` (Jacobi-CG for large systems);
+* each particle's step relative to the affine stretch of the walls' step shortened to
+  :data:`STEP_CAP` mean radii (nearly free particles in soft modes of the linearisation
+  would otherwise leave the contact detection behind);
+* a backtracking line search on the unbalanced ratio plus the stress error;
+* stop at the DEM's tolerances, or when the iteration stalls (:data:`STALL_STEPS`), returning
+  the best state.
 """
 
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..contacts import overlapping_pairs
 from ..errors import ConvergenceError
 from ..packing import Packing
-from .assembly import contact_rows, n_dofs, nrot_of, row_values, tangent_basis
-from .blocks import assemble_blocks, rigid_modes
+from .assembly import n_dofs, nrot_of
+from .blocks import assemble_blocks, contact_strain_rates
 from .network import ContactNetwork
-from .solve import solve_bordered
+from .solve import auto_method, solve_bordered
 from .stability import held_subset
 
 log = logging.getLogger(__name__)
 
+#: Largest translation of one particle in one Newton step, in mean radii: a particle whose
+#: step is longer (a nearly free particle in a soft mode of the linearisation) has its whole
+#: step (translations and rotations) shortened to it; the others keep theirs.
+STEP_CAP = 0.05
 
-def _state_network(x, r, box, kn, kw, shear_map):
+#: Relative residual of the linear solve of a Newton step (inexact Newton). The step's own
+#: error is then this fraction of the residual it corrects; the stopping test is on the
+#: nonlinear residual, so it does not depend on it. Large systems (where the tests use AMG-CG)
+#: solve their steps by Jacobi-CG: at this tolerance it needs no hierarchy, whose setup cost
+#: more than the whole step (measured on compacted 1e4- and 1e5-sphere packings, docs/linear.md).
+NEWTON_RTOL = 1e-3
+
+#: The iteration stops (not converged) when ``STALL_STEPS`` steps in a row have not brought the
+#: merit (unbalanced ratio + stress error) below ``STALL_GAIN`` times its best value, and returns
+#: the best state: a few nearly free particles in soft modes, or contacts at the opening point,
+#: then make Newton cycle or creep, and the remaining steps would not change the state.
+STALL_STEPS = 5
+STALL_GAIN = 0.9
+
+
+@dataclass(frozen=True)
+class ShearHistory:
+    """Stored shear forces of contact pairs, looked up by pair key ``i * n + j``.
+
+    Attributes
+    ----------
+    n : int
+        Number of particles (the key base).
+    keys : ndarray of int64, shape (K,)
+        Sorted, unique pair keys.
+    values : ndarray, shape (K, dim)
+        Shear force of each pair (on ``j``, global frame), N.
+    """
+
+    n: int
+    keys: np.ndarray
+    values: np.ndarray
+
+    @classmethod
+    def from_pairs(cls, n: int, i: np.ndarray, j: np.ndarray, values: np.ndarray) -> "ShearHistory":
+        """The history of pairs ``(i, j)`` (ndarray of int, shape (K,)); a repeated pair keeps
+        its last value."""
+        return cls(n, np.zeros(0, np.int64), np.zeros((0, values.shape[1]))).updated(i, j, values)
+
+    def lookup(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(found, index)`` of pairs ``(i, j)``: ``found`` ndarray of bool, shape (M,), and
+        the row of ``values`` of each found pair (meaningless where not found)."""
+        key = np.asarray(i, np.int64) * self.n + np.asarray(j, np.int64)
+        pos = np.searchsorted(self.keys, key)
+        pos = np.minimum(pos, max(len(self.keys) - 1, 0))
+        found = (self.keys[pos] == key) if len(self.keys) else np.zeros(len(key), bool)
+        return found, pos
+
+    def updated(self, i: np.ndarray, j: np.ndarray, values: np.ndarray) -> "ShearHistory":
+        """A new history with pairs ``(i, j)`` set to ``values`` (shape (M, dim)); the other
+        pairs keep theirs (a repeated pair keeps its last value)."""
+        key = np.concatenate([self.keys, np.asarray(i, np.int64) * self.n + np.asarray(j, np.int64)])
+        val = np.concatenate([self.values, np.asarray(values, float).reshape(len(key) - len(self.keys),
+                                                                             self.values.shape[1])])
+        order = np.argsort(key, kind="stable")
+        key, val = key[order], val[order]
+        last = np.ones(len(key), bool)
+        last[:-1] = key[1:] != key[:-1]
+        return ShearHistory(self.n, key[last], val[last])
+
+
+def _state_network(x, r, box, kn, kw, hist: ShearHistory) -> ContactNetwork:
+    """The contacts of positions ``x`` in ``box``, with the stored shear forces of ``hist``
+    turned into each contact's current tangent plane (their magnitude kept)."""
     i, j = overlapping_pairs(x, r)
     d = x[j] - x[i]
     dist = np.linalg.norm(d, axis=1)
     n = d / dist[:, None]
     fn = kn * (r[i] + r[j] - dist)
     sh = np.zeros_like(d)
-    for m, key in enumerate(zip(i.tolist(), j.tolist())):
-        s = shear_map.get(key)
-        if s is not None:
-            sh[m] = s - np.dot(s, n[m]) * n[m]  # into the current tangent plane
-            old, new = np.linalg.norm(s), np.linalg.norm(sh[m])
-            if new > 0:
-                sh[m] *= old / new
+    found, pos = hist.lookup(i, j)
+    if found.any():
+        s = hist.values[pos[found]]
+        nf = n[found]
+        t = s - np.einsum("md,md->m", s, nf)[:, None] * nf  # into the current tangent plane
+        old, new = np.linalg.norm(s, axis=1), np.linalg.norm(t, axis=1)
+        pos_new = new > 0
+        t[pos_new] *= (old[pos_new] / new[pos_new])[:, None]
+        sh[found] = t
     dim = x.shape[1]
     wov = np.empty((len(r), 2 * dim))
     for a in range(dim):
@@ -54,6 +136,17 @@ def _state_network(x, r, box, kn, kw, shear_map):
     p, w = np.nonzero(wov > 0)
     return ContactNetwork(x, r, i, j, d, fn, sh, p.astype(np.int64), w.astype(np.int64),
                           kw * wov[p, w], box[:, 1] - box[:, 0], False)
+
+
+def capped_shear(fs: np.ndarray, fn: np.ndarray, friction: float) -> np.ndarray:
+    """Shear forces ``fs`` (shape (M, dim), N) capped at ``friction * max(fn, 0)`` (Coulomb);
+    a contact whose cap is 0 (opening) keeps its force."""
+    lim = friction * np.maximum(fn, 0.0)
+    mag = np.linalg.norm(fs, axis=1)
+    over = (mag > lim) & (lim > 0)
+    out = fs.copy()
+    out[over] *= (lim[over] / mag[over])[:, None]
+    return out
 
 
 def _residual(net: ContactNetwork, stress: float) -> np.ndarray:
@@ -92,19 +185,36 @@ def reequilibrate(packing: Packing, kn: float, ks: float, kw: float, stress: flo
                   max_iter: int = 60, strict: bool = True) -> tuple[Packing, dict]:
     """Static equilibrium of ``packing`` at ``(kn, ks, kw)`` under the isotropic ``stress``.
 
+    Parameters
+    ----------
+    packing : Packing
+    kn, ks, kw : float
+        Contact and wall stiffnesses, N/m.
+    stress : float
+        Confining stress every wall holds over its current face, Pa.
+    friction : float
+        Coulomb coefficient capping the stored shear forces.
+    tol, stress_tol : float
+        Unbalanced-force ratio and relative wall-stress error to stop at.
+    max_iter : int
+        Newton steps at most.
+    strict : bool
+        Raise if not converged (else return the last state, or the best one when the iteration
+        stalls, with ``converged = False``).
+
     Returns
     -------
     packing : Packing
         New positions, box, contact history and material (``kn, ks, wall_kn=kw``).
     info : dict
-        ``{"iterations", "unbalanced", "stress_error", "converged"}``.
+        ``{"iterations", "unbalanced", "stress_error", "converged", "stalled",
+        "cg_iterations"}``.
 
     Raises
     ------
     ConvergenceError
         If ``strict`` and the unbalanced force ratio does not reach ``tol`` (or the wall stress
-        ``stress_tol``) within ``max_iter`` steps; with ``strict=False`` the last state is
-        returned with ``converged = False``.
+        ``stress_tol``) within ``max_iter`` steps.
     """
     x = packing.positions.copy()
     r = packing.radii
@@ -112,20 +222,23 @@ def reequilibrate(packing: Packing, kn: float, ks: float, kw: float, stress: flo
     dim, N = packing.dim, packing.n
     nr = nrot_of(dim)
     ndp = dim + nr
-    shear_map = {(int(a), int(b)): packing.contact_shear[k].copy()
-                 for k, (a, b) in enumerate(packing.contact_pairs) if b >= 0}
+    cp = np.asarray(packing.contact_pairs, np.int64).reshape(-1, 2)
+    real = cp[:, 1] >= 0
+    hist = ShearHistory.from_pairs(N, cp[real, 0], cp[real, 1],
+                                   np.asarray(packing.contact_shear, float).reshape(len(cp), dim)[real])
     rmean = float(np.mean(r))
     # first-order start: dilate about the box centre so the mean overlap is the one the same
     # forces need at the new stiffness (fn / kn instead of fn / kn0)
-    net0 = _state_network(x, r, box, packing.material.kn, packing.material.kw, shear_map)
+    net0 = _state_network(x, r, box, packing.material.kn, packing.material.kw, hist)
     if net0.m:
         dmean = float(np.mean(net0.fn)) * (1.0 / kn - 1.0 / packing.material.kn)
         e = -dmean / float(np.mean(net0.distance))
         c = box.mean(axis=1)
         x = c + (x - c) * (1.0 + e)
         box = c[:, None] + (box - c[:, None]) * (1.0 + e)
-    def measure(x, box, smap, keep):
-        net = _state_network(x, r, box, kn, kw, smap)
+    del net0
+
+    def balance(net, keep):
         # rattlers (not kept) neither move nor push: their contacts are left out
         kept = net.subset(keep[net.i] & keep[net.j], keep[net.wall_p])
         res = _residual(kept, stress)
@@ -134,17 +247,26 @@ def reequilibrate(packing: Packing, kn: float, ks: float, kw: float, stress: flo
         unbalanced = float(np.mean(Fp)) / fmean if len(Fp) else 0.0  # the DEM's unbalanced ratio
         Fw = np.bincount(kept.wall_w, kept.wall_f, minlength=2 * dim)
         serr = float(np.max(np.abs(Fw / (net.volume / np.repeat(net.lengths, 2)) - stress))) / stress
-        return net, res, unbalanced, serr
+        return res, unbalanced, serr
 
-    keep = np.ones(N, bool)
-    net, res, unbalanced, serr = measure(x, box, shear_map, keep)
+    net = _state_network(x, r, box, kn, kw, hist)
+    cg_total = 0
+    best, stalled = None, False
+    hi = 2 * np.arange(dim) + 1
     for it in range(max_iter + 1):
         held = held_subset(net, kn, ks, kw)
         keep = held.particles
-        net, res, unbalanced, serr = measure(x, box, shear_map, keep)
+        res, unbalanced, serr = balance(net, keep)
         log.debug("newton %d: unbalanced %.3e stress error %.3e contacts %d removed %d",
                   it, unbalanced, serr, net.m, held.n_removed)
         if unbalanced < tol and serr < stress_tol:
+            break
+        if best is None or unbalanced + serr < STALL_GAIN * best[0]:
+            best = (unbalanced + serr, it, x, box, hist, net, unbalanced, serr)
+        elif it - best[1] >= STALL_STEPS:
+            _, _, x, box, hist, net, unbalanced, serr = best
+            stalled = True
+            log.debug("newton %d: no gain in %d steps; back to step %d", it, STALL_STEPS, best[1])
             break
         if it == max_iter:
             if not strict:
@@ -153,13 +275,11 @@ def reequilibrate(packing: Packing, kn: float, ks: float, kw: float, stress: flo
                                    f"{max_iter} Newton steps (unbalanced force ratio {unbalanced:.2e}, "
                                    f"wall stress error {serr:.2e}); raise max_iter or recompact")
         sub = net.subset(held.contacts, held.walls)
-        crow = contact_rows(sub, kn, ks, held.rot_basis, True)
-        # the Newton step on the block system of the wall tests (AMG-CG for large packings):
-        # particles in their per-particle layout, every hi wall free with the follower coupling
+        # the Newton step on the block system of the wall tests: particles in their
+        # per-particle layout, every hi wall free with the follower coupling
         system = assemble_blocks(net, held.contacts, held.walls, held.particles, held.floating,
                                  held.rot_basis, kn, ks, kw, True)
         V = net.volume
-        hi = 2 * np.arange(dim) + 1
         Kfw = np.diag(system.Kww[hi])
         for b in range(dim):
             for c in range(dim):
@@ -168,41 +288,42 @@ def reequilibrate(packing: Packing, kn: float, ks: float, kw: float, stress: flo
         rot = np.einsum("pab,pa->pb", held.rot_basis, res[N * dim:N * ndp].reshape(N, nr))
         rhs_p = np.concatenate([res[:N * dim].reshape(N, dim), rot], axis=1).reshape(-1)
         rhs_p[system.fixed] = 0.0  # torques on the rotation DOFs, in each particle's own basis
-        dxp, dyw, _ = solve_bordered(system, rhs_p, hi, Kfw, res[N * ndp + hi], "auto",
-                                     near_null=lambda: rigid_modes(net, held.rot_basis))
-        dX = dxp.reshape(N, ndp)
-        step = np.zeros(len(res))
-        step[:N * dim] = dX[:, :dim].reshape(-1)
-        step[N * dim:N * ndp] = dX[:, dim:].reshape(-1)
-        step[N * ndp + hi] = dyw
-        big = np.max(np.abs(step[:N * dim])) / (0.05 * rmean)
-        if big > 1.0:  # keep Newton steps small against the contact detection
-            step /= big
-        s = row_values(crow, step)
-        t = tangent_basis(sub.normals)
-        dft = -ks * np.einsum("mk,mkd->md", s[:, 1:dim], t)
+        method = auto_method(system.Kpp.shape[0] + dim, dim)
+        dxp, dyw, sinfo = solve_bordered(system, rhs_p, hi, Kfw, res[N * ndp + hi],
+                                         "cg" if method == "amg" else method, rtol=NEWTON_RTOL)
+        cg_total += sinfo["iterations"]
+        del system
+        dX = dxp.reshape(N, ndp).copy()
+        # keep each particle's step small against the contact detection: its move relative to
+        # the affine stretch that follows the walls (lo walls fixed, hi walls by dyw)
+        aff = (x - box[:, 0]) * (dyw / (box[:, 1] - box[:, 0]))
+        move = np.linalg.norm(dX[:, :dim] - aff, axis=1) / (STEP_CAP * rmean)
+        clip = move > 1.0
+        f = 1.0 / move[clip]
+        dX[clip, :dim] = aff[clip] + f[:, None] * (dX[clip, :dim] - aff[clip])
+        dX[clip, dim:] *= f[:, None]
+        dfn, dft = contact_strain_rates(sub, np.ones(sub.m, bool), held.rot_basis, dX, kn, ks)
         merit = unbalanced + serr
         lam = 1.0
         for _ in range(8):  # backtracking: contacts at the opening point make Newton chatter
-            smap = dict(shear_map)
-            fn_new = sub.fn - lam * kn * s[:, 0]
-            for m, (a, b) in enumerate(zip(sub.i.tolist(), sub.j.tolist())):
-                fs = sub.shear[m] + lam * dft[m]
-                lim = friction * max(fn_new[m], 0.0)
-                mag = np.linalg.norm(fs)
-                smap[(a, b)] = fs * (lim / mag) if mag > lim > 0 else fs
-            xt = x + lam * step[:N * dim].reshape(N, dim)
+            h_try = hist.updated(sub.i, sub.j,
+                                 capped_shear(sub.shear + lam * dft, sub.fn + lam * dfn, friction))
+            xt = x + lam * dX[:, :dim]
             bt = box.copy()
-            bt[:, 1] += lam * step[N * ndp + 2 * np.arange(dim) + 1]
-            nt, rt, ut, st = measure(xt, bt, smap, keep)
+            bt[:, 1] += lam * dyw
+            nt = _state_network(xt, r, bt, kn, kw, h_try)
+            _, ut, st = balance(nt, keep)
             if ut + st < merit:
                 break
             lam *= 0.5
-        x, box, shear_map, net = xt, bt, smap, nt
+        log.debug("  step: %d particles clipped (longest %.3g caps), line search %.3g",
+                  int(np.count_nonzero(clip)), float(move.max()) if N else 0.0, lam)
+        x, box, hist, net = xt, bt, h_try, nt
     converged = bool(unbalanced < tol and serr < stress_tol)
-    info = {"iterations": it, "unbalanced": unbalanced, "stress_error": serr, "converged": converged}
-    log.info("re-equilibrated at Kn = %g in %d Newton steps (unbalanced %.1e, stress error %.1e)",
-             kn, it, unbalanced, serr)
+    info = {"iterations": it, "unbalanced": unbalanced, "stress_error": serr, "converged": converged,
+            "stalled": stalled, "cg_iterations": cg_total}
+    log.info("re-equilibrated at Kn = %g in %d Newton steps (unbalanced %.1e, stress error %.1e, "
+             "%d CG iterations%s)", kn, it, unbalanced, serr, cg_total, ", stalled" if stalled else "")
     pairs = np.stack([net.i, net.j], axis=1) if net.m else np.zeros((0, 2), np.int64)
     mat = packing.material.replace(kn=kn, ks=ks, wall_kn=kw)
     meta = dict(packing.meta, reequilibrated_from_kn=packing.material.kn)

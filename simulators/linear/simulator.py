@@ -70,8 +70,10 @@ def _prepare(packing: Packing, params: TestParams, kw: float, geometric: bool, m
             work, info = state, {"reequilibrated": True, **it}
         elif it["unbalanced"] < NEAR_EQUILIBRIUM:
             log.warning("linear: re-equilibration at Kn = %g stopped at unbalanced-force ratio "
-                        "%.2g after %d Newton steps (sliding contacts creep); using that state",
-                        params.kn, it["unbalanced"], it["iterations"])
+                        "%.2g after %d Newton steps (%s); using that state", params.kn,
+                        it["unbalanced"], it["iterations"],
+                        "no progress in the last steps: nearly free particles or sliding contacts"
+                        if it.get("stalled") else "sliding contacts creep")
             work, info = state, {"reequilibrated": True, **it}
         else:
             log.warning("linear: re-equilibration at Kn = %g found no nearby equilibrium "

@@ -220,7 +220,8 @@ def solve_bordered(system, rhs_p: np.ndarray, free_walls: np.ndarray, Kfw: np.nd
                    rhs_w: np.ndarray, method: str = "auto", guess_p: np.ndarray | None = None,
                    guess_w: np.ndarray | None = None, near_null=None,
                    fallback: np.ndarray | None = None,
-                   wall_modes: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
+                   wall_modes: np.ndarray | None = None,
+                   rtol: float = CG_RTOL) -> tuple[np.ndarray, np.ndarray, dict]:
     """Solve a wall test's system: the particle block and the free walls' positions.
 
     ``[[K_pp, K_pw[:, F]], [K_pw[:, F]^T, Kfw]] [x; y] = [rhs_p; rhs_w]`` for a
@@ -253,6 +254,10 @@ def solve_bordered(system, rhs_p: np.ndarray, free_walls: np.ndarray, Kfw: np.nd
         stretch toward it); the iterative methods add the exact (Galerkin) correction on their
         span to the block-diagonal preconditioner, which otherwise misses how a wall and the
         specimen move together (measured: a third fewer iterations in the constant-stress test).
+    rtol : float
+        Relative residual the iterative methods stop at (default :data:`CG_RTOL`; the Newton
+        steps of :mod:`.equilibrate` ask for less); the accepted residual is the larger of
+        :data:`RESIDUAL_TOL` and ``10 rtol``.
 
     Returns
     -------
@@ -270,6 +275,8 @@ def solve_bordered(system, rhs_p: np.ndarray, free_walls: np.ndarray, Kfw: np.nd
     """
     if method not in METHODS:
         raise SetupError(f"solver = {method!r} is unknown; valid: {', '.join(METHODS)}")
+    if not 0.0 < rtol < 1.0:
+        raise SetupError(f"rtol = {rtol!r} is outside the valid range (0, 1)")
     A = system.Kpp
     n = A.shape[0]
     free_walls = np.asarray(free_walls, int)
@@ -303,6 +310,8 @@ def solve_bordered(system, rhs_p: np.ndarray, free_walls: np.ndarray, Kfw: np.nd
         Winv = np.linalg.inv(W) if k else np.zeros((0, 0))
         if method == "amg":
             ml = system.cache.get("amg")
+            if ml is not None and ml.levels[0].A.shape != A.shape:
+                ml = None  # a hierarchy of another layout cannot precondition this matrix
             if ml is None:
                 if near_null is None:
                     raise SetupError("solver = 'amg' needs the near-null space (near_null)")
@@ -338,7 +347,7 @@ def solve_bordered(system, rhs_p: np.ndarray, free_walls: np.ndarray, Kfw: np.nd
             count[0] += 1
 
         maxiter = 500 if method == "amg" else max(2000, 4 * (n + k))
-        y, conv = spla.cg(op, b, x0=g, rtol=CG_RTOL, atol=0.0, maxiter=maxiter, M=M, callback=cb)
+        y, conv = spla.cg(op, b, x0=g, rtol=rtol, atol=0.0, maxiter=maxiter, M=M, callback=cb)
         iterations = count[0]
         if conv != 0:
             raise RunError(f"conjugate gradients ({method}) did not converge in {iterations} iterations "
@@ -354,9 +363,10 @@ def solve_bordered(system, rhs_p: np.ndarray, free_walls: np.ndarray, Kfw: np.nd
     s_all = np.concatenate([sp_, sw])
     bn = float(np.linalg.norm(b / s_all))
     res = float(np.linalg.norm((matvec(y) - b) / s_all)) / bn if bn > 0 else 0.0
-    if not np.all(np.isfinite(y)) or res > RESIDUAL_TOL:
+    accept = max(RESIDUAL_TOL, 10.0 * rtol)
+    if not np.all(np.isfinite(y)) or res > accept:
         raise RunError(f"the linear solve ({n + k} unknowns, {method}) has relative residual {res:.3g} "
-                       f"> {RESIDUAL_TOL}; the stiffness matrix is (nearly) singular")
+                       f"> {accept:g}; the stiffness matrix is (nearly) singular")
     x = y * s_all
     log.debug("solved %d unknowns with %s in %.3f s (+%.3f s setup, %d iterations, residual %.2e)",
               n + k, method, dt, setup, iterations, res)

@@ -1,0 +1,69 @@
+"""Slow, obviously correct references for the vectorised parts of the linear engine.
+
+Each function is the per-contact Python loop over a ``{(i, j): shear}`` dict that the vectorised
+code in :mod:`simulators.linear.equilibrate` replaced (the code of that module before issue 17).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from simulators.contacts import overlapping_pairs
+from simulators.linear.network import ContactNetwork
+
+
+def history_dict(hist) -> dict:
+    """A :class:`~simulators.linear.equilibrate.ShearHistory` as ``{(i, j): shear}``."""
+    return {(int(k // hist.n), int(k % hist.n)): hist.values[m].copy() for m, k in enumerate(hist.keys)}
+
+
+def turned_shear(i, j, normals, shear_map: dict) -> np.ndarray:
+    """Stored shear of each contact ``(i[m], j[m])`` turned into the plane normal to
+    ``normals[m]``, its magnitude kept; zero for a pair not in ``shear_map``. Shape (M, dim)."""
+    sh = np.zeros_like(normals)
+    for m, key in enumerate(zip(i.tolist(), j.tolist())):
+        s = shear_map.get(key)
+        if s is not None:
+            n = normals[m]
+            sh[m] = s - np.dot(s, n) * n
+            old, new = np.linalg.norm(s), np.linalg.norm(sh[m])
+            if new > 0:
+                sh[m] *= old / new
+    return sh
+
+
+def state_network(x, r, box, kn, kw, hist) -> ContactNetwork:
+    """The contact network of positions ``x`` with the history ``hist``, by a per-contact loop."""
+    i, j = overlapping_pairs(x, r)
+    d = x[j] - x[i]
+    dist = np.linalg.norm(d, axis=1)
+    n = d / dist[:, None]
+    fn = kn * (r[i] + r[j] - dist)
+    sh = turned_shear(i, j, n, history_dict(hist))
+    dim = x.shape[1]
+    wov = np.empty((len(r), 2 * dim))
+    for a in range(dim):
+        wov[:, 2 * a] = r - (x[:, a] - box[a, 0])
+        wov[:, 2 * a + 1] = r - (box[a, 1] - x[:, a])
+    p, w = np.nonzero(wov > 0)
+    return ContactNetwork(x, r, i, j, d, fn, sh, p.astype(np.int64), w.astype(np.int64),
+                          kw * wov[p, w], box[:, 1] - box[:, 0], False)
+
+
+def capped_shear(fs, fn, friction) -> np.ndarray:
+    """Coulomb cap of each shear force, contact by contact (a zero cap keeps the force)."""
+    out = np.array(fs, float)
+    for m in range(len(out)):
+        lim = friction * max(fn[m], 0.0)
+        mag = np.linalg.norm(out[m])
+        if mag > lim > 0:
+            out[m] = out[m] * (lim / mag)
+    return out
+
+
+def updated_dict(shear_map: dict, i, j, values) -> dict:
+    """``shear_map`` with pairs ``(i[m], j[m])`` set to ``values[m]`` (later pairs win)."""
+    out = dict(shear_map)
+    for m, key in enumerate(zip(np.asarray(i).tolist(), np.asarray(j).tolist())):
+        out[key] = np.array(values[m], float)
+    return out
