@@ -18,6 +18,12 @@ memory, E and nu; the first line names the CPU (``/proc/cpuinfo`` model name) an
         --solvers splu cg amg                                           # solver comparison
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_linear.py --dem --sizes   # paper-sized numba packings
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_linear.py --sizes --packing /tmp/p100k.npz
+    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_linear.py --sizes --calibrate /tmp/p100k.npz
+
+``--calibrate P`` times the whole job of issue 17's goal 4 in a fresh process, ``stiffcal
+calibrate --simulator linear --packing P --E 1e8 --nu 0.2 -o DIR --no-progress --json`` (``--E``,
+``--nu`` to change the target; a new temporary DIR each time): wall time, CPU time, evaluations,
+whether it converged, the child's peak memory, and the re-equilibrations' Newton steps.
 
 Run with ``OPENBLAS_NUM_THREADS=1`` on a shared machine (threaded BLAS slows CG down there) and
 under ``nice``. Direct solvers are skipped on large 3D systems (``--max-direct-3d``: SuperLU's
@@ -151,6 +157,43 @@ def run(kind: str, dim: int, n: int, solver: str, path: str | None = None) -> No
     print(line(json.loads(p.stdout.strip().splitlines()[-1])), flush=True)
 
 
+def calibrate(path: str, E: float, nu: float) -> None:
+    """``stiffcal calibrate --simulator linear`` on the packing ``path`` in a fresh process; one line."""
+    import shutil
+    import tempfile
+
+    out = tempfile.mkdtemp(prefix="bench_linear_cal_")
+    try:
+        cmd = [sys.executable, "-m", "calib.cli.main", "-v", "calibrate", "--simulator", "linear", "--packing", path,
+               "--E", repr(E), "--nu", repr(nu), "-o", os.path.join(out, "run"), "--no-progress", "--json"]
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        p = subprocess.run(cmd, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+        if p.returncode != 0:
+            msg = (p.stderr.strip().splitlines() or ["?"])[-1]
+            print(f"calibrate {path}: failed ({p.returncode}) after {wall:.1f} s: {msg}", flush=True)
+            return
+        d = json.loads(p.stdout)
+        hist = d.get("history", [])
+        newton = [line for line in p.stderr.splitlines() if "Newton steps" in line]
+        print(f"calibrate packing={os.path.basename(path)} E={E:g} nu={nu:g}: wall={wall:7.1f}s cpu={cpu:7.1f}s "
+              f"evaluations={d.get('nfev', len(hist))} success={d.get('success')} "
+              f"L={min((h['error'] for h in hist), default=float('nan')):.3g} "
+              f"peak={after.ru_maxrss / 2**20:5.2f}GiB (largest child so far) "
+              f"kn={d.get('x', {}).get('kn', float('nan')):.6g} ks={d.get('x', {}).get('ks', float('nan')):.6g} "
+              f"warnings={len(d.get('warnings', []))}", flush=True)
+        for h in hist:
+            print(f"#   evaluation: Kn={h['kn']:.6g} Ks={h['ks']:.6g} E={h['E']:.6g} nu={h['nu']:.5f} "
+                  f"L={h['error']:.3g} {h['seconds']:.1f}s", flush=True)
+        for line in newton:
+            print(f"#   {line.strip()}", flush=True)
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="*", default=SIZES)
@@ -163,6 +206,10 @@ def main() -> None:
     ap.add_argument("--max-direct-2d", type=int, default=400000,
                     help="skip LU solvers on 2D packings larger than this")
     ap.add_argument("--max-cg", type=int, default=100000, help="skip Jacobi-CG above this many particles")
+    ap.add_argument("--calibrate", nargs="*", default=[], metavar="PACKING",
+                    help="also time 'stiffcal calibrate --simulator linear' on these packings (issue 17, goal 4)")
+    ap.add_argument("--E", type=float, default=1e8, help="target E of --calibrate, Pa")
+    ap.add_argument("--nu", type=float, default=0.2, help="target nu of --calibrate")
     ap.add_argument("--one", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.one:
@@ -170,6 +217,8 @@ def main() -> None:
         return
     print(f"# {cpu_model()}, {os.cpu_count()} cores; load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}; "
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}", flush=True)
+    for f in args.calibrate:
+        calibrate(f, args.E, args.nu)
     for f in args.packing:
         for s in args.solvers:
             run("file", 0, 0, s, f)
