@@ -57,11 +57,14 @@ STEP_CAP = 0.05
 NEWTON_RTOL = 1e-3
 
 #: The iteration stops (not converged) when ``STALL_STEPS`` steps in a row have not brought the
-#: merit (unbalanced ratio + stress error) below ``STALL_GAIN`` times its best value, and returns
-#: the best state: a few nearly free particles in soft modes, or contacts at the opening point,
-#: then make Newton cycle or creep, and the remaining steps would not change the state.
+#: merit (unbalanced ratio + stress error) below ``STALL_GAIN`` times its best value while the
+#: best ratio is below ``STALL_BELOW``, and returns the best state: a few nearly free particles
+#: in soft modes, or contacts at the opening point, then make Newton cycle or creep, and the
+#: remaining steps would not change the state. Further from equilibrium a plateau can end (a
+#: packing finding its new contacts), so the iteration goes on to ``max_iter``.
 STALL_STEPS = 5
 STALL_GAIN = 0.9
+STALL_BELOW = 1e-2
 
 
 @dataclass(frozen=True)
@@ -263,7 +266,7 @@ def reequilibrate(packing: Packing, kn: float, ks: float, kw: float, stress: flo
             break
         if best is None or unbalanced + serr < STALL_GAIN * best[0]:
             best = (unbalanced + serr, it, x, box, hist, net, unbalanced, serr)
-        elif it - best[1] >= STALL_STEPS:
+        elif it - best[1] >= STALL_STEPS and best[6] < STALL_BELOW:
             _, _, x, box, hist, net, unbalanced, serr = best
             stalled = True
             log.debug("newton %d: no gain in %d steps; back to step %d", it, STALL_STEPS, best[1])
@@ -305,31 +308,39 @@ def reequilibrate(packing: Packing, kn: float, ks: float, kw: float, stress: flo
                                          wall_modes=Zw)
         cg_total += sinfo["iterations"]
         del system
-        dX = dxp.reshape(N, ndp).copy()
-        # keep each particle's step small against the contact detection: its move relative to
-        # the affine stretch that follows the walls (lo walls fixed, hi walls by dyw)
+        full = dxp.reshape(N, ndp)
+        # keep each particle's step small against the contact detection. First try: each
+        # particle's move relative to the affine stretch that follows the walls (lo walls fixed,
+        # hi walls by dyw) cut to STEP_CAP, the others' steps kept; if that does not lower the
+        # merit, the whole step scaled down by its longest move, and backtracking on that
         aff = (x - box[:, 0]) * (dyw / (box[:, 1] - box[:, 0]))
-        move = np.linalg.norm(dX[:, :dim] - aff, axis=1) / (STEP_CAP * rmean)
+        move = np.linalg.norm(full[:, :dim] - aff, axis=1) / (STEP_CAP * rmean)
         clip = move > 1.0
+        dX = full.copy()
         f = 1.0 / move[clip]
-        dX[clip, :dim] = aff[clip] + f[:, None] * (dX[clip, :dim] - aff[clip])
+        dX[clip, :dim] = aff[clip] + f[:, None] * (full[clip, :dim] - aff[clip])
         dX[clip, dim:] *= f[:, None]
-        dfn, dft = contact_strain_rates(sub, np.ones(sub.m, bool), held.rot_basis, dX, kn, ks)
+        big = max(float(np.max(np.abs(full[:, :dim]))) / (STEP_CAP * rmean) if N else 0.0, 1.0)
+        candidates = [(dX, dyw, 1.0)] if clip.any() or big > 1.0 else []
+        candidates += [(full / big, dyw / big, 0.5 ** k) for k in range(8)]
         merit = unbalanced + serr
-        lam = 1.0
-        for _ in range(8):  # backtracking: contacts at the opening point make Newton chatter
+        rates = {}
+        for tried, (dx, dw, lam) in enumerate(candidates):  # backtracking: contacts at the
+            if id(dx) not in rates:                          # opening point make Newton chatter
+                rates[id(dx)] = contact_strain_rates(sub, np.ones(sub.m, bool), held.rot_basis, dx, kn, ks)
+            dfn, dft = rates[id(dx)]
             h_try = hist.updated(sub.i, sub.j,
                                  capped_shear(sub.shear + lam * dft, sub.fn + lam * dfn, friction))
-            xt = x + lam * dX[:, :dim]
+            xt = x + lam * dx[:, :dim]
             bt = box.copy()
-            bt[:, 1] += lam * dyw
+            bt[:, 1] += lam * dw
             nt = _state_network(xt, r, bt, kn, kw, h_try)
             _, ut, st = balance(nt, keep)
             if ut + st < merit:
                 break
-            lam *= 0.5
-        log.debug("  step: %d particles clipped (longest %.3g caps), line search %.3g",
-                  int(np.count_nonzero(clip)), float(move.max()) if N else 0.0, lam)
+        log.debug("  step: %d particles past the cap (longest %.3g caps), %s", int(np.count_nonzero(clip)),
+                  float(move.max()) if N else 0.0,
+                  "clipped step" if candidates[0][0] is dX and tried == 0 else f"step / {big:.3g} x {lam:.3g}")
         x, box, hist, net = xt, bt, h_try, nt
     converged = bool(unbalanced < tol and serr < stress_tol)
     info = {"iterations": it, "unbalanced": unbalanced, "stress_error": serr, "converged": converged,
