@@ -85,24 +85,26 @@ def bench_step(p, threads: int, target_work: float = 1e7, reps: int = 3):
 
 
 @njit(parallel=True, error_model="numpy")
-def _law_only_2d(dt, g, sh, po, kn, ks, mu):
+def _law_only_2d(dt, G, g, sh, po, kn, ks, mu):
     """The 2D contact law alone (no gather), over the same chunks as the engine's pair kernel."""
     m = g.shape[1]
     nch = (m + K.CHUNK - 1) // K.CHUNK
     for c in prange(nch):
         k0 = c * K.CHUNK
-        K._contact_2d(dt, g, sh[0], po, kn, ks, mu, k0, min(k0 + K.CHUNK, m))
+        k1 = min(k0 + K.CHUNK, m)
+        K._contact_2d(dt, G, c, g, sh[0], po, kn, ks, mu, k0, k1)
 
 
 @njit(parallel=True, error_model="numpy")
-def _law_only_3d(dt, g, sh, po, kn, ks, mu):
+def _law_only_3d(dt, G, g, sh, po, kn, ks, mu):
     """3D case of :func:`_law_only_2d` (a loop of its own, as in the engine: one ``prange``
     body holding both laws keeps LLVM from vectorising the 3D one)."""
     m = g.shape[1]
     nch = (m + K.CHUNK - 1) // K.CHUNK
     for c in prange(nch):
         k0 = c * K.CHUNK
-        K._contact_3d(dt, g, sh, po, kn, ks, mu, k0, min(k0 + K.CHUNK, m))
+        k1 = min(k0 + K.CHUNK, m)
+        K._contact_3d(dt, G, c, g, sh, po, kn, ks, mu, k0, k1)
 
 
 def _best_ns(f, per: int, reps: int = 5) -> float:
@@ -134,7 +136,12 @@ def kernels_case(p) -> str:
     pair = _best_ns(lambda: K._pair_forces(d, 0.0, st.P, st.pi, st.pj, st.g, st.sh, st.po, st.kn,
                                            st.ks, st.mu), n)
     law_only = _law_only_2d if d == 2 else _law_only_3d
-    law = _best_ns(lambda: law_only(0.0, st.g, st.sh, st.po, st.kn, st.ks, st.mu), m)
+    nch = (m + K.CHUNK - 1) // K.CHUNK
+    G = np.zeros((nch, K.gather_rows(d), K.CHUNK))  # every chunk's gathered inputs, for the law alone
+    for c in range(nch):
+        (K._gather_2d if d == 2 else K._gather_3d)(st.P, st.pi, st.pj, G, c, c * K.CHUNK,
+                                                   min((c + 1) * K.CHUNK, m))
+    law = _best_ns(lambda: law_only(0.0, G, st.g, st.sh, st.po, st.kn, st.ks, st.mu), m)
     big = np.full(n, np.inf)
     integ = _best_ns(lambda: K._integrate(d, 0.0, st.P, st.minv, st.iinv, st.fext, st.fw, st.po, st.istart,
                                           st.jstart, st.jidx, st.damping, st.x_ref, big, big, st.fnet,

@@ -37,9 +37,10 @@ list ``jstart, jidx`` for the ``j`` role), so no two threads write the same memo
 summation order is fixed:
 results are bitwise identical for any thread count. Wall forces are summed serially.
 
-Speed: the pairs are processed in chunks of ``CHUNK``: their inputs are first gathered into rows
-(``g``, structure of arrays; the two radii rows are written once per list build), then the
-contact law runs as a branch-free loop (selects in place of the branches), which LLVM vectorises
+Speed: the pairs are processed in chunks of ``CHUNK``: their inputs are first gathered into the
+rows of a buffer of one chunk (structure of arrays, :func:`gather_rows`; each thread has its own,
+so it stays in L1/L2 and is never written back to memory), then the contact law runs as a
+branch-free loop (selects in place of the branches), which LLVM vectorises
 (AVX2: four pairs per instruction; inside a ``prange`` body numba marks the arrays ``noalias``,
 so no run-time overlap checks are needed). The 3D Coulomb cap (a square root and a division per
 pair, needed by few) is applied afterwards to the chunks that have a sliding pair; the 2D cap is
@@ -70,27 +71,33 @@ WALL_VELOCITY = 1
 WALL_SERVO = 2
 
 
-#: pairs per parallel work item: the gather buffer of one chunk stays in L1/L2 between the
+#: pairs per work item of a thread: the gather buffer of one chunk stays in L1/L2 between the
 #: gather and the vectorised contact loop
 CHUNK = 256
 
 
 def layout(dim: int) -> tuple[int, int, int]:
-    """Rows of the per-pair arrays in ``dim``: gather buffer ``g``, shear springs ``sh``, output ``po``.
+    """Rows of the per-pair arrays in ``dim``: radii ``g``, shear springs ``sh``, output ``po``.
 
-    ``g`` (2D): ``d0 d1 dv0 dv1 wi wj ri rj``; (3D): ``d0-2 dv0-2 wi0-2 wj0-2 ri rj``; the last
-    two rows (radii) are written at each list build (:func:`fill_radii`), the others each step.
+    ``g``: ``ri rj`` of every pair, written at each list build (:func:`fill_radii`).
     ``sh``: the scalar ``s`` of ``Fs = s t`` in 2D, the vector ``Fs`` in 3D.
     ``po``: forces on ``j`` (``dim`` rows), torques on ``i`` and on ``j`` (``nrot`` rows each),
     normal force magnitude (last row, :func:`fn_row`).
     """
-    return (8, 1, 5) if dim == 2 else (14, 3, 10)
+    return (2, 1, 5) if dim == 2 else (2, 3, 10)
+
+
+def gather_rows(dim: int) -> int:
+    """Rows of a thread's gather buffer (one chunk of ``CHUNK`` pairs, refilled every step):
+    2D ``d0 d1 dv0 dv1 wi wj``; 3D ``d0-2 dv0-2 wi0-2 wj0-2`` (branch, relative velocity and
+    both spins of each pair)."""
+    return 6 if dim == 2 else 12
 
 
 def fill_radii(g: np.ndarray, r: np.ndarray, pi: np.ndarray, pj: np.ndarray) -> None:
-    """Write the radii rows of the gather buffer ``g`` (constant between list builds)."""
-    g[-2] = r[pi]
-    g[-1] = r[pj]
+    """Write the radii rows ``g`` of the pairs (constant between list builds)."""
+    g[0] = r[pi]
+    g[1] = r[pj]
 
 
 def record_columns(dim: int) -> tuple[slice, slice, slice]:
@@ -103,90 +110,115 @@ def fn_row(dim: int) -> int:
     return layout(dim)[2] - 1
 
 
-def _pair_forces(dim, dt, P, pi, pj, g, sh, po, kn, ks, mu):
+def _pair_forces(dim, dt, P, pi, pj, g, sh, po, kn, ks, mu, nthreads=None):
     """Contact forces of every Verlet pair (see the module docstring) into ``po``.
 
-    ``P`` holds the particle records (:func:`record_columns`); ``g`` is the gather buffer,
-    ``sh`` the shear springs and ``po`` the output, each of shape ``(rows, M)`` with the rows of
-    :func:`layout`. Dispatches in Python, so that only the kernel of ``dim`` is compiled.
+    ``P`` holds the particle records (:func:`record_columns`); ``g`` the pairs' radii, ``sh``
+    the shear springs and ``po`` the output, each of shape ``(rows, M)`` with the rows of
+    :func:`layout`. ``nthreads``: the work is split into that many runs of chunks, one per
+    thread (default: numba's current thread count). Dispatches in Python, so that only the
+    kernel of ``dim`` is compiled.
     """
-    (_pair_forces_2d if dim == 2 else _pair_forces_3d)(dt, P, pi, pj, g, sh, po, kn, ks, mu)
+    if nthreads is None:
+        import numba
+
+        nthreads = numba.get_num_threads()
+    (_pair_forces_2d if dim == 2 else _pair_forces_3d)(dt, P, pi, pj, g, sh, po, kn, ks, mu, int(nthreads))
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def _pair_forces_2d(dt, P, pi, pj, g, sh, po, kn, ks, mu):
+def _pair_forces_2d(dt, P, pi, pj, g, sh, po, kn, ks, mu, nthreads):
     """2D: per chunk of pairs, gather (indirect loads) then the vectorised contact law.
 
-    ``error_model="numpy"`` here too: the inlined law takes its caller's error model, and a
-    discarded lane may divide 0 by 0.
+    Each of ``nthreads`` work items (one a thread: numba's thread count is not readable from
+    cached code) takes an equal run of chunks and its own gather buffer. ``error_model="numpy"``
+    here too: the inlined law takes its caller's error model, and a discarded lane may divide
+    0 by 0.
     """
     m = pi.shape[0]
     nch = (m + CHUNK - 1) // CHUNK
-    for c in prange(nch):
-        k0 = c * CHUNK
-        k1 = min(k0 + CHUNK, m)
-        _gather_2d(P, pi, pj, g, k0, k1)
-        _contact_2d(dt, g, sh[0], po, kn, ks, mu, k0, k1)
+    nt = max(min(nthreads, nch), 1)
+    bufs = np.empty((nt, 6, CHUNK))  # allocated outside the loop: numba then marks it noalias
+    for t in prange(nt):
+        for c in range(t * nch // nt, (t + 1) * nch // nt):
+            k0 = c * CHUNK
+            k1 = min(k0 + CHUNK, m)
+            _gather_2d(P, pi, pj, bufs, t, k0, k1)
+            _contact_2d(dt, bufs, t, g, sh[0], po, kn, ks, mu, k0, k1)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def _pair_forces_3d(dt, P, pi, pj, g, sh, po, kn, ks, mu):
+def _pair_forces_3d(dt, P, pi, pj, g, sh, po, kn, ks, mu, nthreads):
     """3D case of :func:`_pair_forces_2d`."""
     m = pi.shape[0]
     nch = (m + CHUNK - 1) // CHUNK
-    for c in prange(nch):
-        k0 = c * CHUNK
-        k1 = min(k0 + CHUNK, m)
-        _gather_3d(P, pi, pj, g, k0, k1)
-        if _contact_3d(dt, g, sh, po, kn, ks, mu, k0, k1) > 0:
-            _slide_3d(g, sh, po, mu, k0, k1)
+    nt = max(min(nthreads, nch), 1)
+    bufs = np.empty((nt, 12, CHUNK))  # allocated outside the loop: numba then marks it noalias
+    for t in prange(nt):
+        for c in range(t * nch // nt, (t + 1) * nch // nt):
+            k0 = c * CHUNK
+            k1 = min(k0 + CHUNK, m)
+            _gather_3d(P, pi, pj, bufs, t, k0, k1)
+            if _contact_3d(dt, bufs, t, g, sh, po, kn, ks, mu, k0, k1) > 0:
+                _slide_3d(bufs, t, g, sh, po, mu, k0, k1)
 
 
 @njit(cache=True, inline="always")
-def _gather_2d(P, pi, pj, g, k0, k1):
-    """Copy what pairs ``k0:k1`` need from both particles into the rows of ``g`` (not the radii)."""
+def _gather_2d(P, pi, pj, b, t, k0, k1):
+    """Copy what pairs ``k0:k1`` need from both particles into columns ``0:k1-k0`` of thread
+    ``t``'s buffer ``b[t]`` (``b``: shape (threads, :func:`gather_rows`, ``CHUNK``); indexed
+    whole, not through a view of ``b[t]``, which would lose numba's no-alias mark and with it
+    the vectorisation of the 3D law)."""
     # unsigned: numba then emits no negative-index wraparound branch, which blocks vectorisation
-    for k in range(np.uint64(k0), np.uint64(k1)):
+    base = np.uint64(k0)
+    for q in range(np.uint64(k1) - base):
+        k = base + q
         i = np.uint64(pi[k])
         j = np.uint64(pj[k])
-        g[0, k] = P[j, 0] - P[i, 0]
-        g[1, k] = P[j, 1] - P[i, 1]
-        g[2, k] = P[j, 2] - P[i, 2]
-        g[3, k] = P[j, 3] - P[i, 3]
-        g[4, k] = P[i, 4]
-        g[5, k] = P[j, 4]
+        b[t, 0, q] = P[j, 0] - P[i, 0]
+        b[t, 1, q] = P[j, 1] - P[i, 1]
+        b[t, 2, q] = P[j, 2] - P[i, 2]
+        b[t, 3, q] = P[j, 3] - P[i, 3]
+        b[t, 4, q] = P[i, 4]
+        b[t, 5, q] = P[j, 4]
 
 
 @njit(cache=True, inline="always")
-def _gather_3d(P, pi, pj, g, k0, k1):
+def _gather_3d(P, pi, pj, b, t, k0, k1):
     """3D case of :func:`_gather_2d`."""
     # unsigned: numba then emits no negative-index wraparound branch, which blocks vectorisation
-    for k in range(np.uint64(k0), np.uint64(k1)):
+    base = np.uint64(k0)
+    for q in range(np.uint64(k1) - base):
+        k = base + q
         i = np.uint64(pi[k])
         j = np.uint64(pj[k])
         for c in range(6):
-            g[c, k] = P[j, c] - P[i, c]
+            b[t, c, q] = P[j, c] - P[i, c]
         for c in range(3):
-            g[6 + c, k] = P[i, 6 + c]
-            g[9 + c, k] = P[j, 6 + c]
+            b[t, 6 + c, q] = P[i, 6 + c]
+            b[t, 9 + c, q] = P[j, 6 + c]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _contact_2d(dt, g, st, po, kn, ks, mu, k0, k1):
+def _contact_2d(dt, b, t, g, st, po, kn, ks, mu, k0, k1):
     """The 2D contact law on pairs ``k0:k1``: branch-free, so LLVM vectorises it (AVX2: 4 pairs).
 
+    ``b[t]`` is the chunk's gather buffer (pair ``k`` in column ``k - k0``), ``g`` the radii rows;
     ``st`` holds the scalar shear springs (``Fs = s t``, ``t = (-n_y, n_x)``). Every quantity is
     computed for every pair and the branches of the law become selects; a pair out of contact
     gets zero everywhere. ``error_model="numpy"``: a 0/0 of a discarded lane is a NaN, not an
     exception.
     """
     kdt = ks * dt
-    d0a, d1a, dv0a, dv1a, wia, wja, ria, rja = g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7]
+    d0a, d1a, dv0a, dv1a = b[t, 0], b[t, 1], b[t, 2], b[t, 3]
+    wia, wja, ria, rja = b[t, 4], b[t, 5], g[0], g[1]
     f0a, f1a, tia, tja, fna = po[0], po[1], po[2], po[3], po[4]
     # unsigned: numba then emits no negative-index wraparound branch, which blocks vectorisation
-    for k in range(np.uint64(k0), np.uint64(k1)):
-        d0 = d0a[k]
-        d1 = d1a[k]
+    base = np.uint64(k0)
+    for q in range(np.uint64(k1) - base):
+        k = base + q
+        d0 = d0a[q]
+        d1 = d1a[q]
         dist2 = d0 * d0 + d1 * d1
         ri = ria[k]
         rj = rja[k]
@@ -201,7 +233,7 @@ def _contact_2d(dt, g, st, po, kn, ks, mu, k0, k1):
         aj = rj - 0.5 * ov
         # tangential relative velocity of the contact points, v_c . t, with
         # v_c = v_j - v_i - (aj wj + ai wi) z x n  and  (z x n) . t = 1
-        vt = (dv1a[k] * n0 - dv0a[k] * n1) - (aj * wja[k] + ai * wia[k])
+        vt = (dv1a[q] * n0 - dv0a[q] * n1) - (aj * wja[q] + ai * wia[q])
         fn = kn * ov
         lim = mu * fn
         s = min(max(st[k] - kdt * vt, -lim), lim)
@@ -214,7 +246,7 @@ def _contact_2d(dt, g, st, po, kn, ks, mu, k0, k1):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _contact_3d(dt, g, sh, po, kn, ks, mu, k0, k1):
+def _contact_3d(dt, b, t, g, sh, po, kn, ks, mu, k0, k1):
     """3D contact law on pairs ``k0:k1`` (as :func:`_contact_2d`, with the shear force a vector).
 
     The Coulomb cap (a square root and a division per pair, needed by few) is left to
@@ -223,13 +255,15 @@ def _contact_3d(dt, g, sh, po, kn, ks, mu, k0, k1):
     kdt = ks * dt
     nslide = 0
     # unsigned: numba then emits no negative-index wraparound branch, which blocks vectorisation
-    for k in range(np.uint64(k0), np.uint64(k1)):
-        d0 = g[0, k]
-        d1 = g[1, k]
-        d2 = g[2, k]
+    base = np.uint64(k0)
+    for q in range(np.uint64(k1) - base):
+        k = base + q
+        d0 = b[t, 0, q]
+        d1 = b[t, 1, q]
+        d2 = b[t, 2, q]
         dist2 = d0 * d0 + d1 * d1 + d2 * d2
-        ri = g[12, k]
-        rj = g[13, k]
+        ri = g[0, k]
+        rj = g[1, k]
         rs = ri + rj
         touch = dist2 < rs * rs
         dist = np.sqrt(dist2)
@@ -240,12 +274,12 @@ def _contact_3d(dt, g, sh, po, kn, ks, mu, k0, k1):
         n2 = d2 * inv
         ai = ri - 0.5 * ov
         aj = rj - 0.5 * ov
-        o0 = aj * g[9, k] + ai * g[6, k]
-        o1 = aj * g[10, k] + ai * g[7, k]
-        o2 = aj * g[11, k] + ai * g[8, k]
-        vc0 = g[3, k] - (o1 * n2 - o2 * n1)
-        vc1 = g[4, k] - (o2 * n0 - o0 * n2)
-        vc2 = g[5, k] - (o0 * n1 - o1 * n0)
+        o0 = aj * b[t, 9, q] + ai * b[t, 6, q]
+        o1 = aj * b[t, 10, q] + ai * b[t, 7, q]
+        o2 = aj * b[t, 11, q] + ai * b[t, 8, q]
+        vc0 = b[t, 3, q] - (o1 * n2 - o2 * n1)
+        vc1 = b[t, 4, q] - (o2 * n0 - o0 * n2)
+        vc2 = b[t, 5, q] - (o0 * n1 - o1 * n0)
         vn = vc0 * n0 + vc1 * n1 + vc2 * n2
         vt0 = vc0 - vn * n0
         vt1 = vc1 - vn * n1
@@ -291,11 +325,13 @@ def _contact_3d(dt, g, sh, po, kn, ks, mu, k0, k1):
 
 
 @njit(cache=True, inline="always")
-def _slide_3d(g, sh, po, mu, k0, k1):
+def _slide_3d(b, t, g, sh, po, mu, k0, k1):
     """Coulomb cap of pairs ``k0:k1`` after :func:`_contact_3d`: a sliding pair's shear force is
     scaled to ``mu Fn`` and its outputs rewritten (the geometry recomputed with the same
     operations, so the values are bitwise those of a cap applied in line)."""
-    for k in range(np.uint64(k0), np.uint64(k1)):
+    base = np.uint64(k0)
+    for q in range(np.uint64(k1) - base):
+        k = base + q
         fn = po[9, k]
         lim = mu * fn
         s0 = sh[0, k]
@@ -303,17 +339,17 @@ def _slide_3d(g, sh, po, mu, k0, k1):
         s2 = sh[2, k]
         mag2 = s0 * s0 + s1 * s1 + s2 * s2
         if mag2 > lim * lim:  # zero for pairs out of contact (their shear is zero)
-            d0 = g[0, k]
-            d1 = g[1, k]
-            d2 = g[2, k]
+            d0 = b[t, 0, q]
+            d1 = b[t, 1, q]
+            d2 = b[t, 2, q]
             dist = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
             inv = 1.0 / dist
-            ov = (g[12, k] + g[13, k]) - dist
+            ov = (g[0, k] + g[1, k]) - dist
             n0 = d0 * inv
             n1 = d1 * inv
             n2 = d2 * inv
-            ai = g[12, k] - 0.5 * ov
-            aj = g[13, k] - 0.5 * ov
+            ai = g[0, k] - 0.5 * ov
+            aj = g[1, k] - 0.5 * ov
             cap = lim / np.sqrt(mag2)
             s0 = s0 * cap
             s1 = s1 * cap
@@ -519,7 +555,8 @@ def _move_walls(dim, dt, box, wall_mode, wall_target, wall_vel, wforce, wcount, 
 
 @njit(cache=True, parallel=True)
 def _affine(P, dim, old, box):
-    """Map every position homothetically from the walls ``old`` (dim, 2) to the walls ``box``."""
+    """Map every position homothetically from the walls ``old`` (dim, 2) to the walls ``box``
+    (``P``: particle records or positions, positions in the first ``dim`` columns)."""
     for p in prange(P.shape[0]):
         for a in range(dim):
             f = (box[a, 1] - box[a, 0]) / (old[a, 1] - old[a, 0])
@@ -536,11 +573,18 @@ def _make_run(DIM):
     def _run(nsteps, dim, dt, P, r, minv, iinv, fext, pi, pj, g, sh, po,
              istart, jstart, jidx, wcand, fw, box, box_ref, x_ref, wall_mode, wall_target, wall_vel, kn, ks, mu,
              kw, damping, gain, vmax, wall_skin, lim2, vlim, fnet, wforce, wcount, area, box_at_force, flags,
-             affine=False):
+             box_built, f_stop, affine_speed, nthreads=1, affine=False):
         """Advance up to ``nsteps`` steps; stop early when a list is due or on blow-up.
 
+        ``nthreads``: the threads the run is on (the pair kernel's work items, one a thread).
         ``affine``: after the walls move, every particle is carried with them homothetically (the
-        affine first stage of a compaction, :func:`.procedures.compact`).
+        affine first stage of a compaction, :func:`.procedures.compact`), and so are the
+        reference positions ``x_ref`` of the list check, which then sees only the motion that
+        is not affine; the affine approach of neighbours is bounded instead by the walls: the
+        list is due when a side of the box has shrunk below ``f_stop`` times its length at the
+        build (``box_built``), the strain for which ``lim2`` was set (``DEMState._rebuild``).
+        The walls' speed cap is then ``vmax`` times ``max(affine_speed * longest side, 1)``,
+        evaluated every step (so a trajectory does not depend on where the loop was cut).
 
         Returns the number of steps done. ``flags[0]``: 1 when the Verlet list is due (a particle
         ``p`` moved more than its half skin ``sqrt(lim2[p])`` since the build), 2 when only the wall
@@ -563,9 +607,9 @@ def _make_run(DIM):
                 flags[0] = 2
                 break
             if DIM == 2:
-                _pair_forces_2d(dt, P, pi, pj, g, sh, po, kn, ks, mu)
+                _pair_forces_2d(dt, P, pi, pj, g, sh, po, kn, ks, mu, nthreads)
             else:
-                _pair_forces_3d(dt, P, pi, pj, g, sh, po, kn, ks, mu)
+                _pair_forces_3d(dt, P, pi, pj, g, sh, po, kn, ks, mu, nthreads)
             _wall_forces(dim, P, r, box, wcand, fw, kw, wforce, wcount)
             for a in range(dim):
                 box_at_force[a, 0] = box[a, 0]
@@ -580,9 +624,19 @@ def _make_run(DIM):
                 for a in range(dim):  # by element: a slice copy would compile numba's shape-error text (~5 s)
                     old[a, 0] = box[a, 0]
                     old[a, 1] = box[a, 1]
-            _move_walls(dim, dt, box, wall_mode, wall_target, wall_vel, wforce, wcount, kw, gain, vmax, area)
+            vm = vmax
+            if affine:
+                side = 0.0
+                for a in range(dim):
+                    side = max(side, box[a, 1] - box[a, 0])
+                vm = vmax * max(side * affine_speed, 1.0)
+            _move_walls(dim, dt, box, wall_mode, wall_target, wall_vel, wforce, wcount, kw, gain, vm, area)
             if affine:
                 _affine(P, dim, old, box)
+                _affine(x_ref, dim, old, box)
+                for a in range(dim):
+                    if box[a, 1] - box[a, 0] < f_stop * (box_built[a, 1] - box_built[a, 0]):
+                        flags[0] = ST_REBUILD
             done += 1
             if flags[1] != 0 or flags[0] != 0:
                 break

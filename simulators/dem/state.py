@@ -50,6 +50,9 @@ WIDE_MAX = 0.5
 #: A list older than this many steps is rebuilt when its skins are above the floor (the flow
 #: that raised them has stopped).
 STALE_STEPS = 1000
+#: In the affine stage of a compaction, the share of each particle's half skin kept for the
+#: affine approach of its neighbours (the rest for its own, non-affine motion).
+AFFINE_SHARE = 0.5
 
 @contextlib.contextmanager
 def _nthreads(n: int):
@@ -131,8 +134,7 @@ class DEMState:
         self.box_at_force = self.box.copy()
         self.flags = np.zeros(2, np.int64)
         self.steps = 0
-        #: carry the particles with the walls (the affine stage of a compaction)
-        self.affine = False
+        self._affine = False
         self.rebuilds = 0
         self.wall_refreshes = 0
         self.built_at = 0
@@ -158,6 +160,18 @@ class DEMState:
                 hs = (np.copysign(np.hypot(hs[:, 0], hs[:, 1]), along))[:, None]
             self.sh = merge_history_rows(hi, hj, hs.T, self.pi, self.pj)
         self.refresh_forces()
+
+    @property
+    def affine(self) -> bool:
+        """Carry the particles with the walls (the affine stage of a compaction). Setting it
+        rebuilds the Verlet list, whose displacement limits depend on it (:meth:`_rebuild`)."""
+        return self._affine
+
+    @affine.setter
+    def affine(self, on: bool) -> None:
+        if bool(on) != self._affine:
+            self._affine = bool(on)
+            self.rebuild()
 
     def copy(self) -> "DEMState":
         """An independent copy of the whole state (every array copied, ``x, v, w`` views of the new
@@ -221,7 +235,20 @@ class DEMState:
         K.fill_radii(self.g, self.r, ni, nj)
         self.po = np.zeros((npo, m))
         self.istart, self.jstart, self.jidx = csr(self.n, ni, nj)
-        self.lim2 = self.h * self.h
+        self.box_built = self.box.copy()
+        if getattr(self, "_affine", False):
+            # Affine stage (docs/dem.md, "Neighbours"): x_ref moves with the walls, so a particle's
+            # check sees only its own motion u_p. A pair at distance d0 >= r_i + r_j + h_i + h_j at
+            # the build is at d >= f d0 - |u_i| - |u_j| after the walls shrank every side to at
+            # least f of its length; with |u_p| <= f_stop h_p - (1 - f_stop) r_p and f >= f_stop that
+            # is >= r_i + r_j: it cannot touch before the list is due.
+            e = AFFINE_SHARE * float(np.min(self.h / (self.r + self.h)))
+            self.f_stop = 1.0 - e
+            lim = self.h - e * (self.h + self.r)
+        else:
+            self.f_stop = 0.0
+            lim = self.h
+        self.lim2 = lim * lim
         self.wskin = 0.5 * self.skin
         self.wcand = wall_candidates(self.x, self.r, self.box, self.h + self.wskin)
         self.fw[:] = 0.0
@@ -262,6 +289,16 @@ class DEMState:
         d = np.sqrt(np.sum((self.x - self.x_ref) ** 2, axis=1))
         u = d / max(self.steps - self.built_at, 1)
         base = float(np.quantile(u, 1.0 - 1.0 / WIDE_PER)) * BASE_STEPS
+        if self._affine:
+            # room for the affine approach of BASE_STEPS more steps at the strain rate since the
+            # last build: AFFINE_SHARE h / (r + h) >= that strain (see _rebuild)
+            shrink = 1.0 - float(np.min((self.box[:, 1] - self.box[:, 0])
+                                        / (self.box_built[:, 1] - self.box_built[:, 0])))
+            e = max(shrink, 0.0) / max(self.steps - self.built_at, 1) * BASE_STEPS
+            if e < 0.5 * AFFINE_SHARE:
+                base = max(base, e * float(self.r.max()) / (AFFINE_SHARE - e))
+            else:
+                base = 0.5 * self.skin_max
         base = min(max(base, 0.5 * self.skin0), 0.5 * self.skin_max)
         self.skin = 2.0 * base
         own = np.where(u * OWN_STEPS > base, u * OWN_STEPS, 0.0)
@@ -324,13 +361,17 @@ class DEMState:
         self._check_box()
 
     def _run(self, left: int) -> None:
+        import numba
+
         while left > 0:
             done = K.RUN[self.dim](left, self.dim, self.dt, self.P, self.r, self.minv, self.iinv,
                           self.fext, self.pi, self.pj, self.g, self.sh, self.po, self.istart, self.jstart, self.jidx, self.wcand, self.fw, self.box, self.box_ref,
                           self.x_ref, self.wall_mode, self.wall_target, self.wall_vel, self.kn, self.ks,
-                          self.mu, self.kw, self.damping, float(self.opts["servo_gain"]), self.vmax,
+                          self.mu, self.kw, self.damping, float(self.opts["servo_gain"]), self.vmax_base,
                           self.wskin, self.lim2, self.vlim, self.fnet, self.wforce, self.wcount, self.area,
-                          self.box_at_force, self.flags, self.affine)
+                          self.box_at_force, self.flags, self.box_built, self.f_stop,
+                          0.25 / float(self.r.mean()),
+                          numba.get_num_threads(), self._affine)
             left -= done
             self.steps += done
             if self.flags[1]:
@@ -345,11 +386,18 @@ class DEMState:
             self._list_due()
 
     @property
+    def vmax_base(self) -> float:
+        """Largest servo wall speed outside the affine stage, m/s (``servo_vmax`` mean radii a
+        contact time)."""
+        return float(self.opts["servo_vmax"]) * float(self.r.mean()) / self.t_contact
+
+    @property
     def vmax(self) -> float:
-        """Largest servo wall speed, m/s (in the affine stage: the speed at which neighbours
-        approach each other, so the walls go faster by the box side over a diameter / 2)."""
-        v = float(self.opts["servo_vmax"]) * float(self.r.mean()) / self.t_contact
-        if self.affine:
+        """Largest servo wall speed now, m/s (in the affine stage: the speed at which neighbours
+        approach each other, so the walls go faster by the box side over a diameter / 2; the
+        step loop evaluates this every step, from :attr:`vmax_base`)."""
+        v = self.vmax_base
+        if self._affine:
             v *= max(float(np.max(self.box[:, 1] - self.box[:, 0])) / (4.0 * float(self.r.mean())), 1.0)
         return v
 

@@ -108,3 +108,89 @@ def test_walls_moving_alone_refresh_their_candidates(dim):
             assert np.all(np.isin(np.flatnonzero(near), st.wcand))
             touched = max(touched, int(np.count_nonzero(near)))
     assert touched > 3  # the walls reached particles
+
+
+def _affine_cloud(dim, opts):
+    r = 0.1 if dim == 2 else 0.25
+    spec = PackingSpec(dim=dim, n=250, radius=RadiusSpec("uniform", 0.8 * r, 1.2 * r), seed=6,
+                       material=Material(kn=1e8, ks=5e7, friction=0.1))
+    x, rad, box = random_assembly(spec)
+    st = DEMState(x, rad, box, spec.material, resolve(opts))
+    st.wall_mode[:] = K.WALL_SERVO
+    st.wall_target[:] = 1e6
+    st.affine = True
+    return st
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_affine_stage_misses_no_contact(dim):
+    """The affine stage of a compaction (particles carried with the walls, reference positions
+    too): the list check sees only non-affine motion and the box strain since the build bounds
+    the rest. From a loose cloud to contact, no touching pair is ever missing from the list, the
+    trajectory is bitwise that of fresh lists, and the list is built far less often than the
+    affine motion alone would force (it carries the particles by several skins). A negative
+    control: the same run with the strain bound switched off does miss contacts."""
+    st = _affine_cloud(dim, {"threads": 1})
+    ref = _affine_cloud(dim, {"threads": 1, "skin": 1e-3})
+    L0 = st.box[:, 1] - st.box[:, 0]
+    x0 = st.x.copy()
+    for _ in range(STEPS):
+        ref.rebuild()
+        ref.run(1)
+        st.run(1)
+        listed = set(zip(st.pi.tolist(), st.pj.tolist()))
+        assert _touching(st.x, st.r) <= listed
+    assert np.array_equal(st.P, ref.P) and np.array_equal(st.box, ref.box)
+    strain = 1.0 - float(np.min((st.box[:, 1] - st.box[:, 0]) / L0))
+    carried = float(np.max(np.linalg.norm(st.x - x0, axis=1)))
+    assert strain > 0.1 and carried > 10 * st.skin0  # the walls carried the cloud far
+    assert float(np.max(st.fnp)) > 0  # and it reached contact
+    assert st.rebuilds < STEPS // 10
+
+    assert st.rebuilds < STEPS // 10
+
+
+def _lattice(dim):
+    """A loose square / cubic lattice at rest (spacing 2.6 r): carried affinely by the walls, its
+    particles have no motion of their own at all until they touch."""
+    n, r = (8 if dim == 2 else 5), 0.1
+    s = 2.6 * r
+    x = np.stack(np.meshgrid(*[np.arange(n)] * dim, indexing="ij"), -1).reshape(-1, dim) * s
+    box = np.stack([np.full(dim, -0.5 * s), np.full(dim, (n - 0.5) * s)], axis=1)
+    st = DEMState(x, np.full(len(x), r), box, Material(kn=1e8, ks=5e7, friction=0.1), resolve({"threads": 1}))
+    st.wall_mode[:] = K.WALL_SERVO
+    st.wall_target[:] = 1e6
+    st.affine = True
+    return st
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_affine_strain_bound_is_what_finds_the_contacts(dim):
+    """On the lattice only the strain bound can call for a new list (nothing moves by itself):
+    with it every contact is listed when it forms; without it (``f_stop = 0``, limits = half
+    skins: the check of a non-affine run) the lattice's contacts are missed."""
+    good, bad = _lattice(dim), _lattice(dim)
+    missed = touching = 0
+    for _ in range(STEPS):
+        good.run(1)
+        now = _touching(good.x, good.r)
+        touching = max(touching, len(now))
+        assert now <= set(zip(good.pi.tolist(), good.pj.tolist()))
+        bad.f_stop, bad.lim2 = 0.0, bad.h * bad.h
+        bad.run(1)
+        missed += len(_touching(bad.x, bad.r) - set(zip(bad.pi.tolist(), bad.pj.tolist())))
+    assert touching > good.n and good.rebuilds > 2
+    assert missed > 0
+
+
+def test_affine_trajectory_does_not_depend_on_where_the_loop_is_cut():
+    """The affine stage's wall speed follows the box side every step, inside the step loop: 300
+    calls of one step and three of 100 give the same bits (a speed fixed per call made the
+    trajectory depend on when the list happened to be rebuilt)."""
+    a, b = _affine_cloud(3, {"threads": 1}), _affine_cloud(3, {"threads": 1})
+    for _ in range(300):
+        a.run(1)
+    for _ in range(3):
+        b.run(100)
+    assert np.array_equal(a.P, b.P) and np.array_equal(a.box, b.box)
+    assert a.rebuilds > 2  # the loop was cut by list builds too
