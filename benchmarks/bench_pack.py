@@ -12,12 +12,14 @@ Cases
   made it (one fresh process per N, numba and LLVM included). Then the growth exponent of the
   time between the two largest N and the time it predicts for 1e6 spheres.
 * ``--test``: both dynamic tests (``constant_stress`` and ``fixed_lateral``, from one
-  re-equilibration, the engine's defaults, Kn = 1e8, Ks = 5e7) of the largest packing: wall
-  time, steps, list builds and the peak resident memory of that process.
+  re-equilibration, the engine's defaults, Kn = 1e8, Ks = 5e7) of the two largest packings: wall
+  time, steps, list builds and the peak resident memory of that process; then the growth
+  exponents of time and memory between them and what they predict for 1e6 spheres.
 
 Usage: ``nice -n 5 python benchmarks/bench_pack.py [--sizes 10000,30000,100000] [--compaction
-affine] [--test] [--threads 2] [--keep DIR]`` (``--keep``: write each packing as
-``DIR/pack_COMPACTION_N.npz``; the test reuses the largest one from there if it exists). The machine is shared: absolute times are noisy.
+affine] [--test] [--threads 2] [--keep DIR] [--log FILE]`` (``--keep``: write each packing as
+``DIR/pack_COMPACTION_N.npz``; the test reuses the largest one from there if it exists;
+``--log``: every progress report as a JSON line, to follow a long run). The machine is shared: absolute times are noisy.
 """
 
 from __future__ import annotations
@@ -66,7 +68,8 @@ def _states():
     return made
 
 
-def one_pack(n: int, threads: int | None, keep: str | None, compaction: str) -> dict:
+def one_pack(n: int, threads: int | None, keep: str | None, compaction: str,
+             log_path: str | None = None) -> dict:
     from simulators.dem import generate
     from simulators.dem.simulator import NumbaDEM
 
@@ -75,8 +78,21 @@ def one_pack(n: int, threads: int | None, keep: str | None, compaction: str) -> 
     t = time.perf_counter()
     generate.random_assembly(spec)
     t_rsa = time.perf_counter() - t
+    stages: dict[str, list[float]] = {}  # stage -> [first report s, last report s, steps at last]
+    log = open(log_path, "a") if log_path else None
+
+    def progress(stage, done, total, info=None):
+        now = time.perf_counter() - t
+        steps = made[-1].steps if made else 0
+        stages.setdefault(stage, [now, now, steps])[1:] = [now, steps]
+        if log:
+            log.write(json.dumps({"n": n, "t": round(now, 2), "stage": stage, "steps": steps,
+                                  "builds": made[-1].rebuilds if made else 0,
+                                  "threads": made[-1].threads if made else 0, **(info or {})}) + "\n")
+            log.flush()
+
     t = time.perf_counter()
-    p = NumbaDEM().make_packing(spec)
+    p = NumbaDEM().make_packing(spec, progress=progress)
     total = time.perf_counter() - t
     st = made[-1]
     if keep:
@@ -84,7 +100,8 @@ def one_pack(n: int, threads: int | None, keep: str | None, compaction: str) -> 
         p.save(os.path.join(keep, f"pack_{compaction}_{n}.npz"))
     return {"n": n, "seconds": total, "rsa": t_rsa, "steps": int(p.meta["steps"]), "builds": st.rebuilds,
             "refreshes": st.wall_refreshes, "skin": st.skin / st.skin0, "porosity": float(p.porosity),
-            "threads": st.threads, "peak_gib": _peak_gib()}
+            "threads": st.threads, "peak_gib": _peak_gib(),
+            "stages": {k: [round(v[1], 1), int(v[2])] for k, v in stages.items()}}
 
 
 def one_test(n: int, threads: int | None, keep: str | None, compaction: str) -> dict:
@@ -108,8 +125,11 @@ def one_test(n: int, threads: int | None, keep: str | None, compaction: str) -> 
             "peak_gib": _peak_gib()}
 
 
-def _child(kind: str, n: int, threads: int | None, keep: str | None, compaction: str) -> dict:
+def _child(kind: str, n: int, threads: int | None, keep: str | None, compaction: str,
+           log_path: str | None = None) -> dict:
     cmd = [sys.executable, os.path.abspath(__file__), "--child", kind, "--sizes", str(n), "--compaction", compaction]
+    if log_path:
+        cmd += ["--log", log_path]
     if threads is not None:
         cmd += ["--threads", str(threads)]
     if keep:
@@ -126,22 +146,27 @@ def main() -> None:
     ap.add_argument("--keep", help="directory for the packings (pack_COMPACTION_N.npz)")
     ap.add_argument("--compaction", default="walls", choices=("walls", "affine"),
                     help="the engine's compaction option (default walls, as stiffcal pack)")
+    ap.add_argument("--log", help="append every progress report of the compactions to this file "
+                    "(JSON lines: seconds, stage, steps, list builds, threads, stress error, unbalanced)")
     ap.add_argument("--child", choices=("pack", "test"), help=argparse.SUPPRESS)
     args = ap.parse_args()
     ns = [int(v) for v in args.sizes.split(",")]
     if args.child:
-        fn = one_pack if args.child == "pack" else one_test
-        print(json.dumps(fn(ns[0], args.threads, args.keep, args.compaction)))
+        if args.child == "pack":
+            print(json.dumps(one_pack(ns[0], args.threads, args.keep, args.compaction, args.log)))
+        else:
+            print(json.dumps(one_test(ns[0], args.threads, args.keep, args.compaction)))
         return
     print(f"{cpu_model()}; {os.cpu_count()} cores; load average {os.getloadavg()[0]:.1f} at start", flush=True)
     rows = []
     for n in ns:
-        r = _child("pack", n, args.threads, args.keep, args.compaction)
+        r = _child("pack", n, args.threads, args.keep, args.compaction, args.log)
         rows.append(r)
+        split = "; ".join(f"{k}: {v[1]} steps by {v[0]:.0f} s" for k, v in r["stages"].items())
         print(f"pack   3D N {n:7d} ({args.compaction}): {r['seconds']:7.1f} s (random addition {r['rsa']:.1f} s), {r['steps']} steps, "
               f"{r['builds']} list builds, {r['refreshes']} wall-candidate refreshes, final base skin "
               f"{r['skin']:.2f} x the option, porosity {r['porosity']:.4f}, {r['threads']} threads at the end, "
-              f"peak RSS {r['peak_gib']:.2f} GiB", flush=True)
+              f"peak RSS {r['peak_gib']:.2f} GiB (stages, cumulative: {split})", flush=True)
     if len(rows) >= 2:
         a, b = rows[-2], rows[-1]
         k = math.log(b["seconds"] / a["seconds"]) / math.log(b["n"] / a["n"])
@@ -150,10 +175,19 @@ def main() -> None:
         print(f"growth between N = {a['n']} and {b['n']}: time ~ N^{k:.2f} (steps ~ N^{ks:.2f}); 1e6 spheres "
               f"predicted {est:.0f} s ({est / 60:.0f} min)", flush=True)
     if args.test:
-        n = ns[-1]
-        r = _child("test", n, args.threads, args.keep, args.compaction)
-        print(f"test   3D N {n:7d}: both dynamic tests {r['seconds']:.1f} s ({r['steps']} steps, {r['builds']} list "
-              f"builds), peak RSS {r['peak_gib']:.2f} GiB; E {r['E']:.4g} Pa, nu {r['nu']:.4f}", flush=True)
+        tests = []
+        for n in ns[-2:]:
+            r = _child("test", n, args.threads, args.keep, args.compaction)
+            tests.append(r)
+            print(f"test   3D N {n:7d}: both dynamic tests {r['seconds']:.1f} s ({r['steps']} steps, {r['builds']} list "
+                  f"builds), peak RSS {r['peak_gib']:.2f} GiB; E {r['E']:.4g} Pa, nu {r['nu']:.4f}", flush=True)
+        if len(tests) == 2:
+            a, b = tests
+            k = math.log(b["seconds"] / a["seconds"]) / math.log(b["n"] / a["n"])
+            km = math.log(b["peak_gib"] / a["peak_gib"]) / math.log(b["n"] / a["n"])
+            print(f"growth of both tests between N = {a['n']} and {b['n']}: time ~ N^{k:.2f}, peak RSS ~ N^{km:.2f}; "
+                  f"1e6 spheres predicted {b['seconds'] * (1e6 / b['n']) ** k / 60:.0f} min, "
+                  f"{b['peak_gib'] * (1e6 / b['n']) ** km:.1f} GiB", flush=True)
 
 
 if __name__ == "__main__":
