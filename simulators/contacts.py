@@ -107,9 +107,15 @@ def overlapping_pairs(positions: np.ndarray, radii: np.ndarray) -> tuple[np.ndar
 
 def wall_overlaps(packing: Packing) -> np.ndarray:
     """Overlap of every particle with every wall, m, shape (N, 2*dim); <= 0 means no contact."""
-    x, r, box = packing.positions, packing.radii, packing.box
-    out = np.empty((packing.n, 2 * packing.dim))
-    for a in range(packing.dim):
+    return box_overlaps(packing.positions, packing.radii, packing.box)
+
+
+def box_overlaps(x: np.ndarray, r: np.ndarray, box: np.ndarray) -> np.ndarray:
+    """:func:`wall_overlaps` of positions ``x`` (N, dim), radii ``r`` (N,) and walls ``box``
+    (dim, 2), all m: column ``2a + s`` is the overlap with wall ``s`` (0 lo, 1 hi) of axis ``a``."""
+    dim = x.shape[1]
+    out = np.empty((len(r), 2 * dim))
+    for a in range(dim):
         out[:, 2 * a] = r - (x[:, a] - box[a, 0])
         out[:, 2 * a + 1] = r - (box[a, 1] - x[:, a])
     return out

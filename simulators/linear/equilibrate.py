@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..contacts import overlapping_pairs
+from ..contacts import box_overlaps, overlapping_pairs
 from ..errors import ConvergenceError
 from ..packing import Packing
 from .assembly import n_dofs, nrot_of
@@ -131,11 +131,7 @@ def _state_network(x, r, box, kn, kw, hist: ShearHistory) -> ContactNetwork:
         pos_new = new > 0
         t[pos_new] *= (old[pos_new] / new[pos_new])[:, None]
         sh[found] = t
-    dim = x.shape[1]
-    wov = np.empty((len(r), 2 * dim))
-    for a in range(dim):
-        wov[:, 2 * a] = r - (x[:, a] - box[a, 0])
-        wov[:, 2 * a + 1] = r - (box[a, 1] - x[:, a])
+    wov = box_overlaps(x, r, box)
     p, w = np.nonzero(wov > 0)
     return ContactNetwork(x, r, i, j, d, fn, sh, p.astype(np.int64), w.astype(np.int64),
                           kw * wov[p, w], box[:, 1] - box[:, 0], False)

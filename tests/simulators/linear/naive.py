@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from simulators.contacts import overlapping_pairs
+from simulators.contacts import box_overlaps, overlapping_pairs
 from simulators.linear.network import ContactNetwork
 
 
@@ -40,11 +40,7 @@ def state_network(x, r, box, kn, kw, hist) -> ContactNetwork:
     n = d / dist[:, None]
     fn = kn * (r[i] + r[j] - dist)
     sh = turned_shear(i, j, n, history_dict(hist))
-    dim = x.shape[1]
-    wov = np.empty((len(r), 2 * dim))
-    for a in range(dim):
-        wov[:, 2 * a] = r - (x[:, a] - box[a, 0])
-        wov[:, 2 * a + 1] = r - (box[a, 1] - x[:, a])
+    wov = box_overlaps(x, r, box)
     p, w = np.nonzero(wov > 0)
     return ContactNetwork(x, r, i, j, d, fn, sh, p.astype(np.int64), w.astype(np.int64),
                           kw * wov[p, w], box[:, 1] - box[:, 0], False)
