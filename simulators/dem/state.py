@@ -139,6 +139,8 @@ class DEMState:
         self.wall_refreshes = 0
         self.built_at = 0
         rm = float(self.r.mean())
+        #: mean radius, m (the radii never change in a run)
+        self.r_mean = rm
         #: the skin option (m): the floor of the base skin
         self.skin0 = float(opts["skin"]) * rm
         #: the base skin now (m; raised while everything moves, as in a compaction)
@@ -370,7 +372,7 @@ class DEMState:
                           self.mu, self.kw, self.damping, float(self.opts["servo_gain"]), self.vmax_base,
                           self.wskin, self.lim2, self.vlim, self.fnet, self.wforce, self.wcount, self.area,
                           self.box_at_force, self.flags, self.box_built, self.f_stop,
-                          0.25 / float(self.r.mean()),
+                          0.25 / self.r_mean,
                           numba.get_num_threads(), self._affine)
             left -= done
             self.steps += done
@@ -389,7 +391,7 @@ class DEMState:
     def vmax_base(self) -> float:
         """Largest servo wall speed outside the affine stage, m/s (``servo_vmax`` mean radii a
         contact time)."""
-        return float(self.opts["servo_vmax"]) * float(self.r.mean()) / self.t_contact
+        return float(self.opts["servo_vmax"]) * self.r_mean / self.t_contact
 
     @property
     def vmax(self) -> float:
@@ -398,7 +400,7 @@ class DEMState:
         step loop evaluates this every step, from :attr:`vmax_base`)."""
         v = self.vmax_base
         if self._affine:
-            v *= max(float(np.max(self.box[:, 1] - self.box[:, 0])) / (4.0 * float(self.r.mean())), 1.0)
+            v *= max(float(np.max(self.box[:, 1] - self.box[:, 0])) / (4.0 * self.r_mean), 1.0)
         return v
 
     def _check_box(self) -> None:
