@@ -68,8 +68,16 @@ class Held:
     n_floating: int
 
 
-def rotation_basis(net: ContactNetwork, contacts: np.ndarray, ks: float) -> tuple[np.ndarray, np.ndarray]:
+def rotation_basis(net: ContactNetwork, contacts: np.ndarray, ks: float,
+                   rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Per-particle rotation eigenbasis and its floating directions.
+
+    Parameters
+    ----------
+    contacts : ndarray of bool, shape (M,)
+        The contacts that count.
+    rows : ndarray of int, optional
+        Only these particles' bases are computed (the others: zero, floating); default all.
 
     Returns
     -------
@@ -81,6 +89,9 @@ def rotation_basis(net: ContactNetwork, contacts: np.ndarray, ks: float) -> tupl
     if dim == 2:
         cnt = np.bincount(i, minlength=N) + np.bincount(j, minlength=N)
         floating = ((cnt == 0) | (ks <= 0))[:, None]
+        if rows is not None:
+            floating = floating.copy()
+            floating[np.setdiff1d(np.arange(N), rows)] = True
         basis = np.where(floating[:, :, None], 0.0, 1.0)
         return basis, floating
     n = net.normals[contacts]
@@ -91,24 +102,89 @@ def rotation_basis(net: ContactNetwork, contacts: np.ndarray, ks: float) -> tupl
             block[:, a, b] = np.bincount(i, w, minlength=N) + np.bincount(j, w, minlength=N)
             block[:, b, a] = block[:, a, b]
     del n
-    lam, vec = np.linalg.eigh(block)
+    if rows is None:
+        lam, vec = np.linalg.eigh(block)
+    else:
+        lam = np.zeros((N, 3))
+        vec = np.zeros((N, 3, 3))
+        lam[rows], vec[rows] = np.linalg.eigh(block[rows])
     floating = (lam < TOL * np.maximum(lam[:, -1:], 1.0)) | (ks <= 0)
     basis = vec * (~floating)[:, None, :]
     return basis, floating
 
 
-def _local_blocks(net: ContactNetwork, contacts, walls, kn, ks, kw, basis, floating, geometric, fill):
-    """Per-particle blocks ``K_pp`` over (translations, rotations / radius), shape (N, ndp, ndp)."""
+def _local_blocks(net: ContactNetwork, contacts, walls, kn, ks, kw, basis, floating, geometric, fill,
+                  rows=None):
+    """Per-particle blocks ``K_pp`` over (translations, rotations / radius) of the particles
+    ``rows`` (default all), shape (len(rows), ndp, ndp); ``contacts`` and ``walls`` must hold
+    every contact of those particles."""
     dim, N = net.dim, net.n
     nr = nrot_of(dim)
     ndp = dim + nr
     K = diagonal_blocks(net, contacts, kn, ks, basis, geometric)
     np.add.at(K, (net.wall_p[walls], net.wall_w[walls] // 2, net.wall_w[walls] // 2), kw)
-    s = np.concatenate([np.ones((N, dim)), 1.0 / net.radii[:, None] * np.ones((N, nr))], axis=1)
+    if rows is not None:
+        K, floating, radii = K[rows], floating[rows], net.radii[rows]
+    else:
+        radii = net.radii
+    n = len(radii)
+    s = np.concatenate([np.ones((n, dim)), 1.0 / radii[:, None] * np.ones((n, nr))], axis=1)
     K *= s[:, :, None] * s[:, None, :]
-    fl = np.concatenate([np.zeros((N, dim), bool), floating], axis=1)
+    fl = np.concatenate([np.zeros((n, dim), bool), floating], axis=1)
     K[fl[:, :, None] & np.eye(ndp, dtype=bool)[None]] = fill  # fixed DOFs: a stiff diagonal
     return K
+
+
+def held_by_contacts(net: ContactNetwork, kn: float, ks: float, kw: float,
+                     geometric: bool = True) -> tuple[np.ndarray, int]:
+    """The particles whose contacts hold them with every neighbour fixed, found by rounds of
+    removal (the first part of :func:`held_subset`).
+
+    Each round checks the local blocks of the particles next to the last round's removals (the
+    first round: every particle), since no other block changed; it removes those not positive
+    definite (relative eigenvalue below ``TOL * 1e3``).
+
+    Returns
+    -------
+    keep : ndarray of bool, shape (N,)
+    rounds : int
+        Rounds that removed something.
+    """
+    N = net.n
+    keep = np.ones(N, bool)
+    kmax = max(kn, ks, kw if not net.periodic else 0.0)
+    scale = kmax * TOL * 1e3
+    rows = np.arange(N)  # particles whose local block is (re)checked this round
+    rounds = 0
+    while True:
+        contacts = keep[net.i] & keep[net.j]
+        if not contacts.any():
+            raise RunError(f"no particle is held at Kn = {kn:g} N/m, Ks = {ks:g} N/m: removing the "
+                           "particles that cannot carry load left no contact, so the packing is not "
+                           "jammed at these stiffnesses and has no elastic response")
+        # only the blocks that lost a contact in the last round can have changed: the contacts
+        # and walls of those particles are enough (the first round checks every particle)
+        active = np.zeros(N, bool)
+        active[rows] = True
+        near = contacts & (active[net.i] | active[net.j])
+        walls = keep[net.wall_p] & active[net.wall_p]
+        basis, floating = rotation_basis(net, near, ks, None if len(rows) == N else rows)
+        K = _local_blocks(net, near, walls, kn, ks, kw, basis, floating, geometric, kmax,
+                          None if len(rows) == N else rows)
+        bad = rows[np.linalg.eigvalsh(K)[:, 0] < scale]
+        if not len(bad):
+            return keep, rounds
+        rounds += 1
+        keep[bad] = False
+        lost = np.zeros(N, bool)
+        lost[bad] = True
+        hit = contacts & (lost[net.i] | lost[net.j])
+        nb = np.zeros(N, bool)
+        nb[net.i[hit]] = True
+        nb[net.j[hit]] = True
+        rows = np.flatnonzero(nb & keep)
+        if not len(rows):
+            return keep, rounds
 
 
 def held_subset(net: ContactNetwork, kn: float, ks: float, kw: float, geometric: bool = True) -> Held:
@@ -123,23 +199,7 @@ def held_subset(net: ContactNetwork, kn: float, ks: float, kw: float, geometric:
     """
     N = net.n
     dim = net.dim
-    keep = np.ones(N, bool)
-    kmax = max(kn, ks, kw if not net.periodic else 0.0)
-    scale = kmax * TOL * 1e3
-    while True:
-        contacts = keep[net.i] & keep[net.j]
-        walls = keep[net.wall_p]
-        if not contacts.any():
-            raise RunError(f"no particle is held at Kn = {kn:g} N/m, Ks = {ks:g} N/m: removing the "
-                           "particles that cannot carry load left no contact, so the packing is not "
-                           "jammed at these stiffnesses and has no elastic response")
-        basis, floating = rotation_basis(net, contacts, ks)
-        K = _local_blocks(net, contacts, walls, kn, ks, kw, basis, floating, geometric, kmax)
-        lam = np.linalg.eigvalsh(K)[:, 0]
-        bad = keep & (lam < scale)
-        if not bad.any():
-            break
-        keep &= ~bad
+    keep, _ = held_by_contacts(net, kn, ks, kw, geometric)
     # clusters held in every direction
     contacts = keep[net.i] & keep[net.j]
     g = sp.coo_matrix((np.ones(int(contacts.sum())), (net.i[contacts], net.j[contacts])), shape=(N, N))

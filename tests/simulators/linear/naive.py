@@ -1,7 +1,9 @@
 """Slow, obviously correct references for the vectorised parts of the linear engine.
 
 Each function is the per-contact Python loop over a ``{(i, j): shear}`` dict that the vectorised
-code in :mod:`simulators.linear.equilibrate` replaced (the code of that module before issue 17).
+code in :mod:`simulators.linear.equilibrate` replaced (the code of that module before issue 17),
+or, :func:`held_full_rounds`, the stability filter as it was before it re-checked only the
+particles next to the last round's removals.
 """
 
 from __future__ import annotations
@@ -63,3 +65,21 @@ def updated_dict(shear_map: dict, i, j, values) -> dict:
     for m, key in enumerate(zip(np.asarray(i).tolist(), np.asarray(j).tolist())):
         out[key] = np.array(values[m], float)
     return out
+
+
+def held_full_rounds(net: ContactNetwork, kn: float, ks: float, kw: float, geometric: bool = True):
+    """Which particles the stability filter keeps, every round re-checking every particle's
+    block (:func:`simulators.linear.stability.held_subset` before its incremental rounds)."""
+    from simulators.linear.stability import TOL, _local_blocks, rotation_basis
+
+    keep = np.ones(net.n, bool)
+    kmax = max(kn, ks, kw if not net.periodic else 0.0)
+    while True:
+        contacts = keep[net.i] & keep[net.j]
+        walls = keep[net.wall_p]
+        basis, floating = rotation_basis(net, contacts, ks)
+        K = _local_blocks(net, contacts, walls, kn, ks, kw, basis, floating, geometric, kmax)
+        bad = keep & (np.linalg.eigvalsh(K)[:, 0] < kmax * TOL * 1e3)
+        if not bad.any():
+            return keep
+        keep &= ~bad
