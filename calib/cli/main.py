@@ -2,11 +2,19 @@
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import logging
-import re
-import sys
+import os
+
+# One BLAS thread unless the user asks for more (set before numpy is imported): threaded BLAS gains
+# nothing on the memory-bound vector operations of the linear engine's conjugate gradients and
+# fights numba's OpenMP threads for the cores (measured on 2 cores: CG iterations 2-4x slower).
+for _var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import importlib  # noqa: E402
+import logging  # noqa: E402
+import re  # noqa: E402
+import sys  # noqa: E402
 
 #: Modules that contribute subcommands; each has ``register(subparsers)``.
 COMMAND_MODULES = (

@@ -128,3 +128,52 @@ def add_diagonal_kernel(i, j, blocks, out):  # pragma: no cover - compiled
             for b in range(ndp):
                 out[p, a, b] += blocks[c, 0, a, b]
                 out[q, a, b] += blocks[c, 2, a, b]
+
+
+@njit(cache=True, inline="always")
+def _bsr_row(indptr, indices, data, x, out, bi, R):  # pragma: no cover - compiled
+    """``out[row bi] = (A x)[row bi]``, ``R`` the block size (a constant where inlined)."""
+    row = bi * R
+    for a in range(R):
+        s = 0.0
+        for k in range(indptr[bi], indptr[bi + 1]):
+            col = indices[k] * R
+            for b in range(R):
+                s += data[k, a, b] * x[col + b]
+        out[row + a] = s
+
+
+@njit(cache=True, parallel=True)
+def bsr_product_3(indptr, indices, data, x, out):  # pragma: no cover - compiled
+    """:func:`bsr_product_kernel` for 3 x 3 blocks (2D)."""
+    for bi in prange(indptr.shape[0] - 1):
+        _bsr_row(indptr, indices, data, x, out, bi, 3)
+
+
+@njit(cache=True, parallel=True)
+def bsr_product_6(indptr, indices, data, x, out):  # pragma: no cover - compiled
+    """:func:`bsr_product_kernel` for 6 x 6 blocks (3D)."""
+    for bi in prange(indptr.shape[0] - 1):
+        _bsr_row(indptr, indices, data, x, out, bi, 6)
+
+
+def bsr_product_kernel(indptr, indices, data, x, out):
+    """``out = A x`` for the BSR matrix ``(data, indices, indptr)``, block rows in parallel.
+
+    Each output entry is one thread's sum over its block row in storage order, so the result
+    does not depend on the thread count. ``data`` may be float32 (read as such, summed in
+    float64): half the memory traffic of the float64 product, which is what bounds it. The block
+    size is a compile-time constant of the kernel (3 in 2D, 6 in 3D), so its loops unroll.
+
+    Parameters
+    ----------
+    indptr : (nb + 1,) int;  indices : (nnzb,) int;  data : (nnzb, R, R) float32 or float64,
+    R = 3 or 6;  x : (nb * R,) float64;  out : (nb * R,) float64, overwritten
+    """
+    R = data.shape[1]
+    if R == 3:
+        bsr_product_3(indptr, indices, data, x, out)
+    elif R == 6:
+        bsr_product_6(indptr, indices, data, x, out)
+    else:
+        raise ValueError(f"block size {R} is not 3 (2D) or 6 (3D)")

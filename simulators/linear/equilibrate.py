@@ -17,7 +17,9 @@ looked up with ``np.searchsorted``).
 The iteration:
 
 * a first-order start (the box dilated so the mean overlap fits the new ``Kn``);
-* inexact Newton steps: the linear solve to :data:`NEWTON_RTOL` (Jacobi-CG for large systems);
+* inexact Newton steps: the linear solve to :data:`NEWTON_RTOL` (Jacobi-CG for large systems,
+  its products on numba's threads from a float32 copy of the matrix: at that tolerance the
+  copy's rounding, about 1e-7, is immaterial, and the products are memory-bound);
 * each particle's step relative to the affine stretch of the walls' step shortened to
   :data:`STEP_CAP` mean radii (nearly free particles in soft modes of the linearisation
   would otherwise leave the contact detection behind);
@@ -301,7 +303,7 @@ def reequilibrate(packing: Packing, kn: float, ks: float, kw: float, stress: flo
             Zw[N * ndp + b, b] = 1.0
         dxp, dyw, sinfo = solve_bordered(system, rhs_p, hi, Kfw, res[N * ndp + hi],
                                          "cg" if method == "amg" else method, rtol=NEWTON_RTOL,
-                                         wall_modes=Zw)
+                                         wall_modes=Zw, single_matrix=method == "amg")
         cg_total += sinfo["iterations"]
         del system
         full = dxp.reshape(N, ndp)

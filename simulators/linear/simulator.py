@@ -20,7 +20,11 @@ Options (``params.options``)
 (Jacobi) or ``"amg"`` (AMG-preconditioned CG; see :mod:`simulators.linear.solve`);
 ``geometric``, ``follower``, ``current_area``: bools (default True) switching the prestress terms
 of :class:`~simulators.linear.walltest.PrestressTerms`, to measure their size;
-``reequilibrate``: ``"auto"`` (default: when ``Kn``, ``Kw`` or the stress change), true or false.
+``reequilibrate``: ``"auto"`` (default: when ``Kn``, ``Kw`` or the stress change), true or false;
+``parallel``: ``"auto"`` (default: from :data:`SIDE_BY_SIDE_MIN_UNKNOWNS` unknowns on two CPUs
+or more), true or false: solve the two tests side by side, the second in a forked process that
+shares the matrix and the AMG hierarchy (:mod:`simulators.forked`). The numbers are the same
+either way; only the time changes.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ import numpy as np
 
 from ..contacts import ContactList, packing_stats
 from ..errors import SetupError
+from ..forked import can_fork, run_side_by_side, usable_cpus
 from ..interface import Simulator
 from ..packing import Packing
 from ..labtests import LabTest
@@ -40,14 +45,18 @@ from ..spec import TESTS, ProgressFn, TestParams
 from .equilibrate import reequilibrate
 from .network import network_from_packing
 from .solve import METHODS
-from .walltest import PrestressTerms, assemble_network, wall_response
+from .walltest import PrestressTerms, assemble_network, build_preconditioner, wall_response
 
 log = logging.getLogger(__name__)
 
 #: Strain samples of the reported loading curve.
 SAMPLES = 5
 
-_OPTIONS = ("solver", "geometric", "follower", "current_area", "reequilibrate")
+_OPTIONS = ("solver", "geometric", "follower", "current_area", "reequilibrate", "parallel")
+
+#: Unknowns from which option ``parallel = "auto"`` solves the tests side by side in two
+#: processes (a fork and the result's trip back cost about 0.1 s; a test of this size takes 1-4 s).
+SIDE_BY_SIDE_MIN_UNKNOWNS = 100_000
 
 #: Unbalanced-force ratio up to which an unconverged re-equilibration is still used (it stops
 #: creeping through sliding contacts well below this; a rearranging packing stays far above).
@@ -55,6 +64,10 @@ NEAR_EQUILIBRIUM = 1e-2
 
 #: Mean overlap change (in radii) between compaction and test stiffness above which a retest warns.
 RETEST_SHIFT_WARN = 0.02
+
+#: Keys of the re-equilibration's info renamed in a test's ``extra``.
+_REEQ_KEYS = {"iterations": "newton_steps", "cg_iterations": "newton_cg_iterations"}
+
 
 def _prepare(packing: Packing, params: TestParams, kw: float, geometric: bool, mode):
     """(packing used, network, assembled matrix, force scale, re-equilibration info): the work
@@ -66,12 +79,14 @@ def _prepare(packing: Packing, params: TestParams, kw: float, geometric: bool, m
     if mode is True or (mode == "auto" and changed):
         state, it = reequilibrate(packing, params.kn, params.ks, kw, confining,
                                   friction=params.friction, strict=False)
+        # in the tests' extra: "iterations" are the tests' own CG iterations
+        it = {_REEQ_KEYS.get(k, k): v for k, v in it.items()}
         if it["converged"]:
             work, info = state, {"reequilibrated": True, **it}
         elif it["unbalanced"] < NEAR_EQUILIBRIUM:
             log.warning("linear: re-equilibration at Kn = %g stopped at unbalanced-force ratio "
                         "%.2g after %d Newton steps (%s); using that state", params.kn,
-                        it["unbalanced"], it["iterations"],
+                        it["unbalanced"], it["newton_steps"],
                         "no progress in the last steps: nearly free particles or sliding contacts"
                         if it.get("stalled") else "sliding contacts creep")
             work, info = state, {"reequilibrated": True, **it}
@@ -80,7 +95,7 @@ def _prepare(packing: Packing, params: TestParams, kw: float, geometric: bool, m
                         "(unbalanced-force ratio %.2g after %d Newton steps: the packing "
                         "rearranges); falling back to the packing's own forces (first order). "
                         "Recompact at this stiffness instead", params.kn, it["unbalanced"],
-                        it["iterations"])
+                        it["newton_steps"])
             info = {"reequilibrated": False, "reequilibration_failed": True, **it}
     scale = 1.0
     if confining != work.stress:
@@ -113,7 +128,23 @@ def _options(params: TestParams) -> tuple[str, PrestressTerms, object]:
     mode = opts.get("reequilibrate", "auto")
     if mode not in ("auto", True, False):
         raise SetupError(f"option reequilibrate = {mode!r} must be 'auto', true or false")
-    return solver, PrestressTerms(**flags), mode
+    parallel = opts.get("parallel", "auto")
+    if parallel not in ("auto", True, False):
+        raise SetupError(f"option parallel = {parallel!r} must be 'auto', true or false")
+    return solver, PrestressTerms(**flags), mode, parallel
+
+
+def side_by_side_workers(tests: int, unknowns: int, parallel="auto") -> int:
+    """Processes the tests' solves run in (:func:`simulators.forked.run_side_by_side`).
+
+    ``parallel``: ``"auto"`` forks from :data:`SIDE_BY_SIDE_MIN_UNKNOWNS` unknowns when there
+    are two tests or more, two usable CPUs or more and fork (Linux); ``True`` whenever there are
+    the tests, the CPUs and fork; ``False`` never."""
+    if parallel is False or tests < 2 or not can_fork():
+        return 1
+    if parallel == "auto" and unknowns < SIDE_BY_SIDE_MIN_UNKNOWNS:
+        return 1
+    return max(1, min(tests, usable_cpus()))
 
 
 class LinearResponse(Simulator):
@@ -140,26 +171,43 @@ class LinearResponse(Simulator):
         RunError
             A singular system (an unjammed packing).
         """
-        solver, terms, mode = _options(params)
+        solver, terms, mode, parallel = _options(params)
         t0 = time.perf_counter()
         kw = params.kn if params.wall_kn is None else params.wall_kn
         confining = packing.stress if params.stress is None else params.stress
         work, net, asm, scale, reeq = _prepare(packing, params, kw, terms.geometric, mode)
+        unknowns = asm.system.Kpp.shape[0]
+        workers = side_by_side_workers(len(tests), unknowns, parallel)
+        setup = build_preconditioner(asm, solver) if workers > 1 else 0.0  # before the fork: shared
+        shared = time.perf_counter() - t0
+
+        def call(test):
+            def run():
+                ts = time.perf_counter()
+                r = wall_response(net, test, params.kn, params.ks, kw, confining, terms, solver,
+                                  assembled=asm, threads=1 if workers > 1 else None)
+                return r, time.perf_counter() - ts
+            return run
+
+        if progress:
+            for test in tests:
+                progress(f"linear {test.name}", 0, 1)
+        solved = run_side_by_side([call(test) for test in tests], workers)
+        if setup:
+            solved[0][0].solve["setup_seconds"] = setup  # the first test's, as in the serial run
         out = {}
-        for test in tests:
-            out[test.name] = self._solve(work, net, asm, scale, reeq, test, params, kw, confining,
-                                         solver, terms, progress, time.perf_counter() - t0)
-            t0 = time.perf_counter()
+        for n, (test, (r, seconds)) in enumerate(zip(tests, solved)):
+            out[test.name] = self._outcome(work, net, scale, reeq, test, r, params, confining, terms,
+                                           progress, seconds + (shared if n == 0 else 0.0), workers)
         return out
 
-    def _solve(self, packing: Packing, net, asm, scale: float, reeq: dict, test: LabTest,
-               params: TestParams, kw: float, confining: float, solver: str, terms: PrestressTerms,
-               progress: ProgressFn | None, shared_seconds: float) -> TestOutcome:
-        """One test on the prepared network ``net`` (``packing`` is the re-equilibrated one)."""
+    def _outcome(self, packing: Packing, net, scale: float, reeq: dict, test: LabTest, r,
+                 params: TestParams, confining: float, terms: PrestressTerms,
+                 progress: ProgressFn | None, seconds: float, workers: int) -> TestOutcome:
+        """The outcome of one solved test ``r`` (a :class:`~.walltest.WallResponse`) on the
+        prepared network ``net`` (``packing`` is the re-equilibrated one); ``seconds``: its wall
+        time so far (the first test carries the shared preparation)."""
         t0 = time.perf_counter()
-        if progress:
-            progress(f"linear {test.name}", 0, 1)
-        r = wall_response(net, test, params.kn, params.ks, kw, confining, terms, solver, assembled=asm)
 
         eps = np.linspace(0.0, params.strain, SAMPLES)
         if params.unload:
@@ -191,7 +239,7 @@ class LinearResponse(Simulator):
         contacts = ContactList(i=net.i, j=net.j, branch=net.branch, normal_force=net.fn,
                                shear_force=net.shear)
         stats = packing_stats(packing, contacts)
-        wall = time.perf_counter() - t0 + shared_seconds
+        wall = time.perf_counter() - t0 + seconds
         if progress:
             progress(f"linear {test.name}", 1, 1)
         extra = {
@@ -205,6 +253,7 @@ class LinearResponse(Simulator):
             "iterations": int(r.solve.get("iterations", 0)),
             "residual": float(r.solve.get("residual", 0.0)),
             "regularised": bool(r.solve.get("regularised", False)),
+            "side_by_side": workers > 1,
             "force_scale": float(scale),
             "compaction_kn": float(packing.material.kn),
             "prestress_terms": {"geometric": terms.geometric, "follower": terms.follower,

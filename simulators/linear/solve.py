@@ -67,6 +67,103 @@ AMG_OPTIONS = {
 #: Largest accepted relative residual ``|K x - b| / |b|``.
 RESIDUAL_TOL = 1e-6
 
+#: Unknowns from which one solve's particle-matrix products run on the compiled parallel kernel
+#: (:func:`._kernels.bsr_product_kernel`) instead of scipy's serial one (below this a product
+#: takes about a millisecond, and a small run should not wait for numba to compile it).
+THREADED_MIN_UNKNOWNS = 50_000
+
+
+class ParticleProduct:
+    """``A @ v`` for the scaled particle matrix by the compiled kernel, on numba's threads.
+
+    Parameters
+    ----------
+    A : scipy.sparse.bsr_matrix, shape (n, n)
+    single : bool
+        Read a float32 copy of the blocks (summed in float64): half the memory traffic, for
+        solves whose tolerance is far above float32's rounding (the inexact Newton steps of
+        :mod:`.equilibrate`, relative residual 1e-3; the relative error of the product is about
+        1e-7). Otherwise the product equals scipy's to rounding (summation order).
+    threads : int, optional
+        numba threads (default: numba's setting).
+    """
+
+    def __init__(self, A: sp.bsr_matrix, single: bool = False, threads: int | None = None):
+        if not sp.issparse(A) or A.format != "bsr":
+            raise SetupError(f"ParticleProduct needs a BSR matrix, not {type(A).__name__}")
+        self.shape = A.shape
+        self.single = bool(single)
+        self.threads = threads
+        self.indptr, self.indices = A.indptr, A.indices
+        self.data = A.data.astype(np.float32) if single else A.data
+
+    def __matmul__(self, v: np.ndarray) -> np.ndarray:
+        import numba
+
+        from ._kernels import bsr_product_kernel
+
+        v = np.ascontiguousarray(v, dtype=float).reshape(-1)
+        out = np.empty(self.shape[0])
+        if self.threads is None:
+            bsr_product_kernel(self.indptr, self.indices, self.data, v, out)
+            return out
+        before = numba.get_num_threads()
+        numba.set_num_threads(min(int(self.threads), numba.config.NUMBA_NUM_THREADS))
+        try:
+            bsr_product_kernel(self.indptr, self.indices, self.data, v, out)
+        finally:
+            numba.set_num_threads(before)
+        return out
+
+
+def particle_product(system, threads: int | None = None, single: bool = False):
+    """What computes ``system.Kpp @ v`` in a solve: the matrix itself (scipy's serial product)
+    for small systems or ``threads == 1`` (forked workers must not start numba's threads), else a
+    :class:`ParticleProduct` kept in ``system.cache``.
+
+    Parameters
+    ----------
+    system : BlockSystem
+    threads : int, optional
+        At least 1; default: numba's thread count.
+    single : bool
+        See :class:`ParticleProduct`.
+    """
+    if threads is not None and int(threads) < 1:
+        raise SetupError(f"threads = {threads!r} is outside the valid range (at least 1)")
+    A = system.Kpp
+    if A.shape[0] < THREADED_MIN_UNKNOWNS or threads == 1:
+        return A
+    key = ("product", bool(single), threads)
+    P = system.cache.get(key)
+    if P is None or P.shape != A.shape:
+        P = system.cache[key] = ParticleProduct(A, single, threads)
+    return P
+
+
+def hierarchy(system, near_null) -> tuple[object, float]:
+    """The AMG hierarchy of ``system.Kpp`` (built once, kept in ``system.cache``) and the seconds
+    this call spent building it (0 if it was there already).
+
+    Parameters
+    ----------
+    system : BlockSystem
+    near_null : callable
+        ``near_null() -> ndarray (n, nb)``, the unscaled rigid-body modes.
+    """
+    A = system.Kpp
+    ml = system.cache.get("amg")
+    if ml is not None and ml.levels[0].A.shape != A.shape:
+        ml = None  # a hierarchy of another layout cannot precondition this matrix
+    if ml is not None:
+        return ml, 0.0
+    if near_null is None:
+        raise SetupError("solver = 'amg' needs the near-null space (near_null)")
+    ts = time.perf_counter()
+    ml = amg_hierarchy(A, near_null() / system.scale[:, None])
+    system.cache["amg"] = ml
+    return ml, time.perf_counter() - ts
+
 
 def solve_symmetric(K: sp.spmatrix, b: np.ndarray, method: str = "auto",
                     fallback: np.ndarray | None = None, dim: int = 2,
@@ -221,7 +318,8 @@ def solve_bordered(system, rhs_p: np.ndarray, free_walls: np.ndarray, Kfw: np.nd
                    guess_w: np.ndarray | None = None, near_null=None,
                    fallback: np.ndarray | None = None,
                    wall_modes: np.ndarray | None = None,
-                   rtol: float = CG_RTOL) -> tuple[np.ndarray, np.ndarray, dict]:
+                   rtol: float = CG_RTOL, threads: int | None = None,
+                   single_matrix: bool = False) -> tuple[np.ndarray, np.ndarray, dict]:
     """Solve a wall test's system: the particle block and the free walls' positions.
 
     ``[[K_pp, K_pw[:, F]], [K_pw[:, F]^T, Kfw]] [x; y] = [rhs_p; rhs_w]`` for a
@@ -258,6 +356,14 @@ def solve_bordered(system, rhs_p: np.ndarray, free_walls: np.ndarray, Kfw: np.nd
         Relative residual the iterative methods stop at (default :data:`CG_RTOL`; the Newton
         steps of :mod:`.equilibrate` ask for less); the accepted residual is the larger of
         :data:`RESIDUAL_TOL` and ``10 rtol``.
+    threads : int, optional
+        Threads of the particle-matrix products of the iterative methods
+        (:func:`particle_product`; default: numba's thread count from
+        :data:`THREADED_MIN_UNKNOWNS` unknowns; 1: scipy's serial product). The result does not
+        depend on the count.
+    single_matrix : bool
+        The iterative methods' products read a float32 copy of the particle matrix
+        (:class:`ParticleProduct`; only for a loose ``rtol``: the Newton steps).
 
     Returns
     -------
@@ -297,28 +403,21 @@ def solve_bordered(system, rhs_p: np.ndarray, free_walls: np.ndarray, Kfw: np.nd
     iterations = 0
     regularised = False
 
+    Ab = particle_product(system, threads, single_matrix) if method in ("cg", "amg") else A
+
     def matvec(v):
         v = v.reshape(-1)
         if not k:
-            return A @ v
+            return Ab @ v
         out = np.empty_like(v)
-        out[:n] = A @ v[:n] + C @ v[n:]
+        out[:n] = Ab @ v[:n] + C @ v[n:]
         out[n:] = C.T @ v[:n] + W @ v[n:]
         return out
 
     if method in ("cg", "amg"):
         Winv = np.linalg.inv(W) if k else np.zeros((0, 0))
         if method == "amg":
-            ml = system.cache.get("amg")
-            if ml is not None and ml.levels[0].A.shape != A.shape:
-                ml = None  # a hierarchy of another layout cannot precondition this matrix
-            if ml is None:
-                if near_null is None:
-                    raise SetupError("solver = 'amg' needs the near-null space (near_null)")
-                ts = time.perf_counter()
-                ml = amg_hierarchy(A, near_null() / sp_[:, None])
-                setup = time.perf_counter() - ts
-                system.cache["amg"] = ml
+            ml, setup = hierarchy(system, near_null)
             Mp = ml.aspreconditioner(cycle="V")
             precond_p = lambda v: Mp @ v  # noqa: E731
         else:

@@ -34,7 +34,7 @@ from ..labtests import LabTest, lab_test
 from .assembly import nrot_of
 from .blocks import BlockSystem, assemble_blocks, contact_strain_rates, rigid_modes
 from .network import ContactNetwork
-from .solve import solve_bordered
+from .solve import auto_method, hierarchy, solve_bordered
 from .stability import Held, held_subset
 
 #: Lateral strain ratio of the affine starting point of iterative solves.
@@ -127,9 +127,22 @@ def assemble_network(net: ContactNetwork, kn: float, ks: float, kw: float,
     return Assembled(net, (float(kn), float(ks), float(kw), bool(geometric)), held, system)
 
 
+def build_preconditioner(assembled: Assembled, method: str = "auto") -> float:
+    """Build what the iterative solve of ``assembled``'s tests shares (the AMG hierarchy of
+    ``"amg"``, and of ``"auto"`` where it picks AMG-CG), so that tests run side by side in
+    forked processes share one copy of it; the seconds spent (0 if nothing was built)."""
+    system, held = assembled.system, assembled.held
+    n = system.Kpp.shape[0]
+    if method == "auto":
+        method = auto_method(n + system.dim - 1, system.dim)
+    if method != "amg":
+        return 0.0
+    return hierarchy(system, lambda: rigid_modes(assembled.net, held.rot_basis))[1]
+
+
 def wall_response(net: ContactNetwork, test: "str | LabTest", kn: float, ks: float, kw: float, confining: float,
                   terms: PrestressTerms = PrestressTerms(), method: str = "auto",
-                  assembled: Assembled | None = None) -> WallResponse:
+                  assembled: Assembled | None = None, threads: int | None = None) -> WallResponse:
     """Solve one wall test of ``net`` for a unit axial strain.
 
     Parameters
@@ -148,6 +161,9 @@ def wall_response(net: ContactNetwork, test: "str | LabTest", kn: float, ks: flo
     assembled : Assembled, optional
         The result of :func:`assemble_network` for the same network and stiffnesses (so the
         second test of a packing does not assemble again, and reuses the AMG hierarchy).
+    threads : int, optional
+        Threads of the solver's matrix products (:func:`~simulators.linear.solve.particle_product`);
+        1 when the tests run side by side in two processes.
     """
     test = lab_test(test)
     if net.periodic:
@@ -209,7 +225,7 @@ def wall_response(net: ContactNetwork, test: "str | LabTest", kn: float, ks: flo
         Zw[N * ndp + m, m] = 1.0
     xp, yw, info = solve_bordered(system, rhs_p, free_w, Kfw, fw, method, guess_p=gu, guess_w=gw,
                                   near_null=lambda: rigid_modes(net, held.rot_basis), fallback=reg,
-                                  wall_modes=Zw if k else None)
+                                  wall_modes=Zw if k else None, threads=threads)
     xw[free_w] = yw
     X = xp.reshape(N, ndp)
 
