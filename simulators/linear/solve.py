@@ -428,6 +428,8 @@ def solve_bordered(system, rhs_p: np.ndarray, free_walls: np.ndarray, Kfw: np.nd
             Z = wall_modes / np.concatenate([sp_, sw])[:, None]
             AZ = np.stack([matvec(Z[:, m]) for m in range(k)], axis=1)
             Einv = np.linalg.inv(Z.T @ AZ)
+            Z = sp.csc_matrix(Z)  # one translation a particle: 1/ndp of the dense columns' traffic
+            Zt = Z.T.tocsr()
 
         def psolve(v):
             v = v.reshape(-1)
@@ -435,7 +437,7 @@ def solve_bordered(system, rhs_p: np.ndarray, free_walls: np.ndarray, Kfw: np.nd
             out[:n] = precond_p(v[:n])
             out[n:] = Winv @ v[n:]
             if Z is not None:  # additive two-level correction on the wall modes (SPD)
-                out += Z @ (Einv @ (Z.T @ v))
+                out += Z @ (Einv @ (Zt @ v))
             return out
 
         op = spla.LinearOperator((n + k, n + k), matvec=matvec, dtype=float)
