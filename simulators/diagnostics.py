@@ -23,10 +23,11 @@ nothing to flag. The checks and their criteria:
 ``not_returned``
     The unloading slope differs from the loading slope by more than 1%
     (``TestResult.returned is False``): the loading was not elastic.
-``reequilibration_failed``, ``regularised``
+``reequilibration_failed``, ``reequilibration_unconverged``, ``regularised``
     The engine fell back to a cruder answer and said so in ``TestResult.extra`` (the ``linear``
     engine: no equilibrium near the packing at the test stiffnesses, so the packing's own forces
-    were used to first order; a singular system solved with a small regularisation).
+    were used to first order; a re-equilibration that stopped between the tolerance and 1e-2 and
+    whose best state was used; a singular system solved with a small regularisation).
 """
 
 from __future__ import annotations
@@ -216,6 +217,11 @@ FALLBACKS = {
                               "(the packing rearranges) and fell back to the packing's own contact forces, "
                               "which is right only to first order in the change of stiffness: E and nu here "
                               "are approximate. Compact the packing at stiffnesses closer to these",
+    "reequilibration_unconverged": "the engine's static re-equilibration at the test stiffnesses stopped "
+                                   "short of the unbalanced-force tolerance (1e-4; nearly free particles or "
+                                   "sliding contacts it could not settle) and its best state, within 1e-2, was "
+                                   "tested: E and nu are those of a state slightly out of balance (extra: "
+                                   "unbalanced, newton_steps, stalled)",
     "regularised": "the stiffness matrix was singular (a mechanism, e.g. an unjammed cluster) and was solved "
                    "with a small regularisation: the parts that carry no load were held by it",
 }

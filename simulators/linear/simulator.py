@@ -89,7 +89,7 @@ def _prepare(packing: Packing, params: TestParams, kw: float, geometric: bool, m
                         it["unbalanced"], it["newton_steps"],
                         "no progress in the last steps: nearly free particles or sliding contacts"
                         if it.get("stalled") else "sliding contacts creep")
-            work, info = state, {"reequilibrated": True, **it}
+            work, info = state, {"reequilibrated": True, "reequilibration_unconverged": True, **it}
         else:
             log.warning("linear: re-equilibration at Kn = %g found no nearby equilibrium "
                         "(unbalanced-force ratio %.2g after %d Newton steps: the packing "

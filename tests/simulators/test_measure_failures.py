@@ -39,3 +39,16 @@ def test_failed_reequilibration_is_a_warning(soft_packing):
     assert res.constant.extra.get("reequilibration_failed")
     codes = [w.code for w in elastic_warnings(res, friction=1.0, kn=1e6)]
     assert "reequilibration_failed" in codes
+
+
+def test_stalled_reequilibration_is_a_warning(packing3d):
+    """Fifteen times softer than compacted (Kn = 6.7e6, Ks = Kn / 6): the 250-sphere packing's
+    re-equilibration stalls between the tolerance 1e-4 and 1e-2 (measured: 2.5e-4 after 34 Newton
+    steps); the engine tests its best state, and the result's warnings say so."""
+    kn = 1e8 / 15
+    res = measure_elastic(get_simulator("linear"), packing3d, TestParams(kn=kn, ks=kn / 6, strain=1e-4), "3d")
+    extra = res.constant.extra
+    assert extra.get("reequilibration_unconverged") and extra["reequilibrated"]
+    assert 1e-4 < extra["unbalanced"] < 1e-2
+    codes = [w.code for w in elastic_warnings(res, friction=1.0, kn=kn)]
+    assert "reequilibration_unconverged" in codes
