@@ -9,8 +9,8 @@ spheres) are also compacted by the numba engine and timed (compaction not includ
 
 Every case runs in a fresh subprocess, so its peak memory (``ru_maxrss``: the whole process,
 Python and libraries included, packing generation included) is its own. One line per case: N,
-unknowns, solver, CG iterations of each test, AMG setup seconds, solve seconds of both tests,
-the rest (network, stability filter, assembly, post-processing), the whole call, the peak
+unknowns, solver, CG iterations of each test, AMG setup seconds, solve seconds of both tests
+(side by side: the longer of the two, which ran at the same time), the rest (network, stability filter, assembly, post-processing), the whole call, the peak
 memory, E and nu; the first line names the CPU (``/proc/cpuinfo`` model name) and the load::
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_linear.py          # 2k..1e6, 2D and 3D, auto
@@ -19,6 +19,13 @@ memory, E and nu; the first line names the CPU (``/proc/cpuinfo`` model name) an
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_linear.py --dem --sizes   # paper-sized numba packings
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_linear.py --sizes --packing /tmp/p100k.npz
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_linear.py --sizes --calibrate /tmp/p100k.npz
+    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_linear.py --dims 3 --sizes 1000000 \
+        --parallel false true                           # tests one after the other, then side by side
+
+``peak`` is this process's ``ru_maxrss``; with the tests side by side (``side_by_side=yes``,
+option ``parallel``) ``worker_peak`` is the forked worker's, which shares most of its pages with
+this process, so ``machine_used`` (the drop of the machine's ``MemAvailable`` during the call,
+sampled every 0.2 s) is the memory the run takes.
 
 ``--calibrate P`` times the whole job of issue 17's goal 4 in a fresh process, ``stiffcal
 calibrate --simulator linear --packing P --E 1e8 --nu 0.2 -o DIR --no-progress --json`` (``--E``,
@@ -108,7 +115,36 @@ def _warm_up(dim: int) -> None:
                           True, compiled=True)
 
 
-def one(kind: str, dim: int, n: int, solver: str, path: str | None) -> dict:
+class MemorySampler:
+    """The machine's memory in use above what it was at the start (drop of ``MemAvailable``,
+    sampled every 0.2 s by a thread): with the tests side by side the forked worker shares most
+    of its pages with this process, so neither process's ``ru_maxrss`` alone nor their sum is
+    what the run takes; this is (other jobs' memory changes included)."""
+
+    def __init__(self):
+        import threading
+
+        from simulators.resources import available_memory
+
+        self._avail = available_memory
+        self.start = available_memory() or 0.0
+        self.low = self.start
+        self._stop = threading.Event()
+        self._t = threading.Thread(target=self._run, daemon=True)
+        self._t.start()
+
+    def _run(self):
+        while not self._stop.wait(0.2):
+            self.low = min(self.low, self._avail() or self.low)
+
+    def stop(self) -> float:
+        """GiB used at the peak."""
+        self._stop.set()
+        self._t.join()
+        return (self.start - self.low) / 2**30
+
+
+def one(kind: str, dim: int, n: int, solver: str, path: str | None, parallel="auto") -> dict:
     """Both tests of one packing in this process; the figures as a dict."""
     from simulators.io import load_packing
     from simulators.linear.simulator import LinearResponse
@@ -123,18 +159,25 @@ def one(kind: str, dim: int, n: int, solver: str, path: str | None) -> dict:
         p = lattice_packing(dim, n)
     _warm_up(p.dim)
     sim = LinearResponse()
-    params = TestParams(kn=float(p.material.kn), ks=float(p.material.ks), options={"solver": solver})
+    params = TestParams(kn=float(p.material.kn), ks=float(p.material.ks),
+                        options={"solver": solver, "parallel": parallel})
+    mem = MemorySampler()
     t0 = time.perf_counter()
     r = measure_elastic(sim, p, params, "intrinsic" if p.dim == 2 else "3d")
     dt = time.perf_counter() - t0
+    used = mem.stop()
     c, f = r.constant.extra, r.fixed.extra
     setup = c["setup_seconds"] + f["setup_seconds"]
-    solve = c["solve_seconds"] + f["solve_seconds"]
+    # side by side the two solves overlap: their wall time is the longer one
+    both = (c["solve_seconds"], f["solve_seconds"])
+    solve = max(both) if c.get("side_by_side") else sum(both)
     return {"label": kind, "dim": p.dim, "N": p.n, "contacts": c["contacts_used"], "unknowns": c["unknowns"],
             "removed": c["removed_particles"], "solver": solver, "method": c["solver"],
             "it_constant": c["iterations"], "it_fixed": f["iterations"], "setup": setup, "solve": solve,
             "rest": dt - setup - solve, "total": dt,
             "peak_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
+            "worker_gb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 2**20,
+            "used_gb": used, "side_by_side": bool(c.get("side_by_side")),
             "E": r.E, "nu": r.nu, "slope_constant": r.slope_constant, "slope_fixed": r.slope_fixed}
 
 
@@ -143,12 +186,14 @@ def line(d: dict) -> str:
     return (f"{d['label']:7s} dim={d['dim']} N={d['N']:8d} contacts={d['contacts']:8d} unknowns={d['unknowns']:8d} "
             f"solver={solver:9s} iterations={d['it_constant']:4d}+{d['it_fixed']:<4d} setup={d['setup']:7.2f}s "
             f"solve={d['solve']:7.2f}s rest={d['rest']:7.2f}s total={d['total']:7.2f}s "
-            f"peak={d['peak_gb']:5.2f}GiB E={d['E']:.6g} nu={d['nu']:.5f}")
+            f"peak={d['peak_gb']:5.2f}GiB side_by_side={'yes' if d['side_by_side'] else 'no'} "
+            f"worker_peak={d['worker_gb']:5.2f}GiB machine_used={d['used_gb']:5.2f}GiB "
+            f"E={d['E']:.6g} nu={d['nu']:.5f}")
 
 
-def run(kind: str, dim: int, n: int, solver: str, path: str | None = None) -> None:
+def run(kind: str, dim: int, n: int, solver: str, path: str | None = None, parallel="auto") -> None:
     """One case in a fresh subprocess; print its line (or why it failed)."""
-    cmd = [sys.executable, __file__, "--one", json.dumps([kind, dim, n, solver, path])]
+    cmd = [sys.executable, __file__, "--one", json.dumps([kind, dim, n, solver, path, parallel])]
     p = subprocess.run(cmd, capture_output=True, text=True)
     if p.returncode != 0:
         msg = (p.stderr.strip().splitlines() or ["?"])[-1]
@@ -210,6 +255,8 @@ def main() -> None:
                     help="also time 'stiffcal calibrate --simulator linear' on these packings (issue 17, goal 4)")
     ap.add_argument("--E", type=float, default=1e8, help="target E of --calibrate, Pa")
     ap.add_argument("--nu", type=float, default=0.2, help="target nu of --calibrate")
+    ap.add_argument("--parallel", nargs="+", default=["auto"], choices=["auto", "true", "false"],
+                    help="the linear engine's option parallel (tests side by side); several: each in turn")
     ap.add_argument("--one", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.one:
@@ -219,9 +266,11 @@ def main() -> None:
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}", flush=True)
     for f in args.calibrate:
         calibrate(f, args.E, args.nu)
+    par = [{"auto": "auto", "true": True, "false": False}[v] for v in args.parallel]
     for f in args.packing:
         for s in args.solvers:
-            run("file", 0, 0, s, f)
+            for q in par:
+                run("file", 0, 0, s, f, q)
     for dim in args.dims:
         for n in args.sizes:
             for s in args.solvers:
@@ -230,10 +279,12 @@ def main() -> None:
                     print(f"lattice dim={dim} N={n:8d} solver={s:9s} skipped (--max-direct-{dim}d / --max-cg)",
                           flush=True)
                     continue
-                run("lattice", dim, n, s)
+                for q in par:
+                    run("lattice", dim, n, s, parallel=q)
         if args.dem:
             for s in args.solvers:
-                run("numba", dim, 1833 if dim == 2 else 4369, s)
+                for q in par:
+                    run("numba", dim, 1833 if dim == 2 else 4369, s, parallel=q)
 
 
 if __name__ == "__main__":
