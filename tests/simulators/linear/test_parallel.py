@@ -75,6 +75,7 @@ def test_side_by_side_leaves_no_worker_behind(tmp_path):
 
 
 @needs_fork
+@pytest.mark.skipif(forked.usable_cpus() < 2, reason="needs 2 usable CPUs")
 @pytest.mark.parametrize("solver", ["auto", "amg"])
 def test_tests_side_by_side_equal_serial(packing3d, solver):
     """Re-equilibrated at other stiffnesses, then both tests: the same numbers either way."""
