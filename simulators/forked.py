@@ -72,6 +72,7 @@ def _child(call: Callable[[], Any], fd: int) -> None:
             tb = traceback.format_exc()
             try:
                 msg = pickle.dumps((False, (exc, tb)), protocol=pickle.HIGHEST_PROTOCOL)
+                pickle.loads(msg)  # some exceptions pickle but cannot be rebuilt
             except Exception:  # an unpicklable exception: its text
                 msg = pickle.dumps((False, (None, tb)), protocol=pickle.HIGHEST_PROTOCOL)
         _write_all(fd, struct.pack("<Q", len(msg)) + msg)

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from simulators import forked
-from simulators.errors import SetupError
+from simulators.errors import RunError, SetupError
 from simulators.linear import solve as S
 from simulators.linear.network import network_from_packing
 from simulators.linear.simulator import LinearResponse
@@ -50,6 +50,20 @@ def test_side_by_side_reraises_the_workers_error():
         raise SetupError("kn = -1 is outside the valid range (0, inf)")
 
     with pytest.raises(SetupError, match="kn = -1"):
+        forked.run_side_by_side([lambda: 1, bad], workers=2)
+
+
+class _Odd(Exception):
+    def __init__(self, a, b):  # cannot be rebuilt from its args
+        super().__init__(f"{a}{b}")
+
+
+@needs_fork
+def test_an_exception_that_does_not_unpickle_comes_back_as_its_traceback():
+    def bad():
+        raise _Odd("x", "y")
+
+    with pytest.raises(RunError, match="_Odd"):
         forked.run_side_by_side([lambda: 1, bad], workers=2)
 
 
