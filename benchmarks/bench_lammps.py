@@ -20,7 +20,9 @@ Cases
   wall time and the peak resident memory of each rank (``RUSAGE_CHILDREN``). The packing is a
   numba-compacted 3D packing of N / 12 spheres tiled 3 x 2 x 2 (the tiles' seams settle in the
   re-equilibration; tiling is only a way to have a large jammed packing in minutes). The
-  ``step`` case tiles the same way above ``TILE_ABOVE`` particles (2 x 2 (x 2) tiles of N / 2**dim).
+  ``step`` case tiles the same way above ``TILE_ABOVE`` particles (2 x 2 (x 2) tiles of N / 2**dim),
+  then settles the tiled packing once with numba (:func:`settle`) so that both engines start
+  from the same settled state. Each engine's figure is also printed as a ``#`` line when measured.
 
 Usage: ``python benchmarks/bench_lammps.py [--quick | --sizes 2000 | --dims 3 | --no-eval | --big [N]]``
 (``--quick``: N = 2k, 8k). The machine is shared: compare engines only within one run.
@@ -78,7 +80,22 @@ TILE_ABOVE = 40_000
 def step_packing(dim: int, n: int) -> Packing:
     if n <= TILE_ABOVE:
         return dense_packing(dim, n)
-    return tile(dense_packing(dim, int(math.ceil(n / 2**dim))), (2,) * dim)
+    return settle(tile(dense_packing(dim, int(math.ceil(n / 2**dim))), (2,) * dim))
+
+
+def settle(p: Packing) -> Packing:
+    """``p`` brought to equilibrium by numba at its own stiffnesses and stress, to the ``LOOSE``
+    tolerances: the seams of a tiled packing settle here once, not in each engine's
+    re-equilibration (LAMMPS's took over 31 000 steps, 25 min, at 2D 128k without reaching them)."""
+    from simulators.dem import procedures
+    from simulators.dem.options import resolve
+    from simulators.dem.state import DEMState
+
+    opts = resolve({})
+    state = DEMState.from_packing(p, p.material, opts)
+    procedures.equilibrate(state, p.stress, LOOSE["eq_stress_tol"], LOOSE["eq_unbalanced_tol"], 400_000,
+                           opts["check_every"], "settle", min_steps=LOOSE["eq_min_steps"])
+    return state.to_packing(p.stress, dict(p.meta))
 
 
 def step_case(dim: int, n: int) -> None:
@@ -91,9 +108,11 @@ def step_case(dim: int, n: int) -> None:
         ns, steps, nb = step_ns(NumbaDEM(), p, {"threads": th})
         figs.append(f"numba {th}t {ns:6.1f}")
         builds.append(nb)
+        print(f"#   dim {dim} N {p.n}: {figs[-1]} ns per particle-step", flush=True)
     for ranks in (1, 2):
         ns, steps, _ = step_ns(LammpsDEM(), p, {"ranks": ranks})
         figs.append(f"lammps {ranks}r {ns:6.1f}")
+        print(f"#   dim {dim} N {p.n}: {figs[-1]} ns per particle-step", flush=True)
     ratios = (float(figs[2].split()[-1]) / float(figs[0].split()[-1]),
               float(figs[3].split()[-1]) / float(figs[1].split()[-1]))
     made = "tiled" if p.meta.get("tiled") else "made"
