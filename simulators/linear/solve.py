@@ -92,7 +92,6 @@ class ParticleProduct:
         if not sp.issparse(A) or A.format != "bsr":
             raise SetupError(f"ParticleProduct needs a BSR matrix, not {type(A).__name__}")
         self.shape = A.shape
-        self.single = bool(single)
         self.threads = threads
         self.indptr, self.indices = A.indptr, A.indices
         self.data = A.data.astype(np.float32) if single else A.data
