@@ -202,10 +202,14 @@ def calibrate(*, case: str | None = None, out: str | os.PathLike | None = None, 
 
     s = settings(case, **settings_)
     rundir = RunDirectory(out) if out is not None else None
-    res, last = run_calibration(s, get_simulator(s.simulator), rundir, progress, on_evaluation, case=case,
-                                probe=probe)
-    if rundir is not None and res.status is not Status.INTERRUPTED:
-        write_run_files(rundir, res, last, s, case)
+    try:
+        res, last = run_calibration(s, get_simulator(s.simulator), rundir, progress, on_evaluation, case=case,
+                                    probe=probe)
+        if rundir is not None and res.status is not Status.INTERRUPTED:
+            write_run_files(rundir, res, last, s, case)
+    finally:
+        if rundir is not None:
+            rundir.release()
     return res
 
 

@@ -110,9 +110,10 @@ def prepare(s: Settings, sim: Simulator, rundir: RunDirectory | None, progress: 
                 raise
     if packing is None and (s.mode == "retest" or s.estimate == "packing"):
         kn_c, ks_c = (pre["kn"], pre["ks"]) if pre else (1e8, 5e7)
-        if not sim.can_pack:
-            raise SimulatorError(f"simulator {sim.name!r} cannot make packings; give a packing file")
-        packing = sim.make_packing(make_spec(s, kn_c, ks_c), progress)
+        packer = packer_for(sim)
+        if packer is not sim:
+            log.info("%s cannot make packings: the %s engine compacts the specimen", sim.name, packer.name)
+        packing = packer.make_packing(make_spec(s, kn_c, ks_c), progress)
         if rundir is not None:
             rundir.save_packing(packing)
     if s.estimate == "packing":
@@ -128,6 +129,20 @@ def prepare(s: Settings, sim: Simulator, rundir: RunDirectory | None, progress: 
     spec = make_spec(s, guess["kn"], guess["ks"])
     return Prepared(target=target, spec=spec, test=test, packing=packing if s.mode == "retest" else None,
                     guess=guess)
+
+
+#: The engine that compacts the specimen of a ``retest`` run whose simulator cannot make packings
+#: (the ``linear`` engine tests a packing but does not compact one).
+DEFAULT_PACKER = "numba"
+
+
+def packer_for(sim: Simulator) -> Simulator:
+    """``sim`` if it makes packings, else the :data:`DEFAULT_PACKER` engine."""
+    if sim.can_pack:
+        return sim
+    from simulators.registry import get_simulator
+
+    return get_simulator(DEFAULT_PACKER)
 
 
 def check_settings(s: Settings, sim: Simulator) -> tuple[Settings, Packing | None]:
@@ -152,6 +167,7 @@ def check_settings(s: Settings, sim: Simulator) -> tuple[Settings, Packing | Non
     packing = None
     if not s.packing:
         make_spec(s, 1.0, 1.0)  # the specimen to generate (n, radii, stress) is valid
+        packer_for(sim).check_dim(s.dim)
     else:
         packing = read_packing(s.packing, box=s.box, stress=s.stress, dim=s.dim)
         if packing.dim != s.dim:
@@ -160,11 +176,33 @@ def check_settings(s: Settings, sim: Simulator) -> tuple[Settings, Packing | Non
     return s, packing
 
 
-def open_run(rundir: RunDirectory, s: Settings, case: str | None) -> None:
-    """Create the run directory, or check that an existing run was started with these inputs."""
+def open_run(rundir: RunDirectory, s: Settings, case: str | None, new: bool = False) -> bool:
+    """Lock the run directory, then create the run, or check that the run there has these inputs.
+
+    The lock (:meth:`RunDirectory.lock`) is taken first and held until the caller releases it (or
+    the process ends), so a second process on the same directory is refused before it reads or
+    writes anything.
+
+    Parameters
+    ----------
+    new : bool
+        Refuse a directory that already holds a run (``-o``), rather than resuming it.
+
+    Returns
+    -------
+    bool
+        Whether the run was created here.
+    """
+    rundir.lock()
     if not rundir.holds_run():
-        rundir.create(s.as_dict(), case, s.packing)
-        return
+        try:
+            rundir.create(s.as_dict(), case, s.packing)
+        except BaseException:
+            rundir.discard_new()
+            raise
+        return True
+    if new:
+        rundir.check_new()
     cfg = rundir.read_config()
     stored = cfg.get("inputs", {}).get("settings_sha256")
     old = cfg["settings"] if "version" in cfg else {**LEGACY_DEFAULTS, **cfg["settings"]}
@@ -175,15 +213,18 @@ def open_run(rundir: RunDirectory, s: Settings, case: str | None) -> None:
             + (f" ({', '.join(changed)} differ)" if changed else "")
             + "; resume it with its own settings (--resume) or choose another -o")
     rundir.check_inputs(cfg)
+    return False
 
 
 def run_calibration(s: Settings, sim: Simulator, rundir: RunDirectory | None = None,
                     progress: ProgressFn | None = None, on_evaluation=None, case: str | None = None,
-                    probe: bool = False):
+                    probe: bool = False, new_run: bool = False):
     """Calibrate per ``s`` through ``sim``; resumes from ``rundir``'s history if it has one.
 
     Everything is checked before ``rundir`` is created (:func:`check_settings`); an existing
     ``rundir`` must hold a run with the same settings and unchanged packings (:func:`open_run`).
+    ``rundir`` is locked for this process from then on: the caller releases it
+    (:meth:`RunDirectory.release`) once it has written the result files, or the process's end does.
 
     Parameters
     ----------
@@ -195,6 +236,8 @@ def run_calibration(s: Settings, sim: Simulator, rundir: RunDirectory | None = N
         Measure the Jacobian at the answer by central differences (:func:`calib.sensitivity.probe_jacobian`)
         on the surrogate of a two-stage run, else on ``sim``, instead of keeping the method's own;
         the probe's evaluations are not written to the history.
+    new_run : bool
+        ``rundir`` must not hold a run yet (``stiffcal calibrate -o``); checked under its lock.
 
     Returns
     -------
@@ -205,22 +248,20 @@ def run_calibration(s: Settings, sim: Simulator, rundir: RunDirectory | None = N
         The tests of the last evaluation run in this process (None if all were resumed).
     """
     s, given = check_settings(s, sim)
-    early = target_warnings(make_target(s), s.stress)
-    for w in early:
-        log.warning("%s", w.message)
     sur, why = choose_surrogate(s, sim)
-    if why:
-        log.warning("%s", why)
     method = METHODS[s.method]
-    created = rundir is not None and not rundir.holds_run()
-    if rundir is not None:
-        open_run(rundir, s, case)
+    created = open_run(rundir, s, case, new=new_run) if rundir is not None else False
     try:
         prep = prepare(s, sim, rundir, progress, given)
-    except (CalibError, SimulatorError):
+    except (CalibError, SimulatorError, OSError):
         if created:  # refused before any evaluation: leave nothing that blocks the corrected command
             rundir.discard_new()
         raise
+    # said once every input was accepted, so that a refused command prints its one error line only
+    for w in target_warnings(make_target(s), s.stress):
+        log.warning("%s", w.message)
+    if why:
+        log.warning("%s", why)
     rows = rundir.read_history() if rundir is not None else []
 
     def cache(name: str) -> dict:

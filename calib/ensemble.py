@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from simulators.atomic import atomic_write_text
+from simulators.errors import SetupError
 
 from .calibrate import Prepared, choose_surrogate, make_spec, make_target, make_test_params
 from .ensemble_jobs import EnsembleEvaluator, PointJob, Pool, SeedJob, calibrate_seed
@@ -43,6 +44,7 @@ from .errors import CalibError, RunDirectoryError
 from .methods import METHODS
 from .result import CalibrationResult, Status
 from .rundir import RunDirectory, settings_sha256
+from .runlock import LOCK_NAME, RunLock
 from .settings import Settings, settings_from_dict
 
 log = logging.getLogger(__name__)
@@ -64,13 +66,19 @@ def parse_seeds(value) -> list[int]:
         for part in str(value).replace(" ", "").split(","):
             lo, sep, hi = part.partition("-")
             try:
-                items += list(range(int(lo), int(hi) + 1)) if sep else [int(lo)]
+                a, b = (int(lo), int(hi)) if sep else (int(lo), int(lo))
             except ValueError:
                 raise CalibError(f"seeds = {value!r} must be integers like 1-8 or 1,3,5") from None
-            if sep and int(hi) < int(lo):
+            if b < a:
                 raise CalibError(f"seeds = {value!r}: the range {part} is empty")
+            if len(items) + b - a + 1 > MAX_SEEDS:
+                raise CalibError(f"seeds = {value!r} names more than {MAX_SEEDS} seeds (one calibration each); "
+                                 f"an ensemble of {MAX_SEEDS} is far past where its intervals stop narrowing")
+            items += list(range(a, b + 1))
     if not items or any(isinstance(k, bool) or not isinstance(k, int) or k < 0 for k in items):
         raise CalibError(f"seeds = {value!r} must be integers >= 0 like 1-8 or 1,3,5")
+    if len(items) > MAX_SEEDS:
+        raise CalibError(f"seeds = {value!r} names {len(items)} seeds; at most {MAX_SEEDS}")
     if len(set(items)) != len(items):
         raise CalibError(f"seeds = {value!r} names a seed twice")
     return sorted(items)
@@ -148,23 +156,66 @@ def is_ensemble(path: str | os.PathLike) -> bool:
     return (Path(path) / CONFIG_FILE).exists()
 
 
-def _open(out: Path, cfg: dict) -> None:
-    """Create the ensemble directory, or check that it holds this very ensemble."""
+#: At most this many seeds (and worker processes) in one ensemble.
+MAX_SEEDS = 1000
+MAX_WORKERS = 256
+
+
+def check_workers(workers) -> int:
+    """``workers`` as an integer from 1 to :data:`MAX_WORKERS` (numpy integers too)."""
+    import numbers
+
+    if isinstance(workers, bool) or not isinstance(workers, numbers.Integral) or not 1 <= workers <= MAX_WORKERS:
+        raise CalibError(f"workers = {workers!r} must be an integer from 1 to {MAX_WORKERS} (processes)")
+    return int(workers)
+
+
+def _open(out: Path, cfg: dict) -> RunLock:
+    """Lock the ensemble directory (created if needed), then create the ensemble or check that it
+    holds this very ensemble; returns the held lock."""
+    if out.exists() and not out.is_dir():
+        raise RunDirectoryError(f"{str(out)!r} is an existing file; choose another -o")
     f = out / CONFIG_FILE
+    if not f.exists() and RunDirectory(out).holds_run():
+        raise RunDirectoryError(f"{str(out)!r} holds a single calibration, not an ensemble; choose another -o")
+    missing = [p for p in (out, *out.parents) if not p.exists()]
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RunDirectoryError(f"cannot create the ensemble directory {str(out)!r}: {exc.strerror}") from None
+    lock = RunLock(out, "ensemble")
+    try:
+        lock.acquire()
+        _open_locked(out, cfg, f)
+    except BaseException:
+        lock.release()
+        if not f.exists():  # refused before anything was written: leave no folder behind
+            (out / LOCK_NAME).unlink(missing_ok=True)
+            for p in missing:
+                try:
+                    p.rmdir()
+                except OSError:
+                    break
+        raise
+    return lock
+
+
+def _open_locked(out: Path, cfg: dict, f: Path) -> None:
     if f.exists():
-        old = json.loads(f.read_text())
+        try:
+            old = json.loads(f.read_text(encoding="utf-8"))
+            if not isinstance(old, dict):
+                raise TypeError("not a JSON object")
+        except (OSError, UnicodeDecodeError, ValueError, TypeError) as exc:
+            raise RunDirectoryError(f"cannot read the ensemble config {str(f)!r}: {exc}") from None
         if old.get("settings_sha256") != cfg["settings_sha256"]:
-            changed = sorted(k for k, v in cfg["settings"].items() if old.get("settings", {}).get(k) != v)
+            old_s = old.get("settings") if isinstance(old.get("settings"), dict) else {}
+            changed = sorted(k for k, v in cfg["settings"].items() if old_s.get(k) != v)
             if old.get("seeds") != cfg["seeds"]:
                 changed.append("seeds")
             raise RunDirectoryError(f"{str(out)!r} holds an ensemble with other settings ({', '.join(changed)} "
                                     "differ); resume it with --resume or choose another -o")
         return
-    if out.exists() and not out.is_dir():
-        raise RunDirectoryError(f"{str(out)!r} is an existing file; choose another -o")
-    if RunDirectory(out).holds_run():
-        raise RunDirectoryError(f"{str(out)!r} holds a single calibration, not an ensemble; choose another -o")
-    out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(f, json.dumps(cfg, indent=2, default=str), fsync=True)
 
 
@@ -211,10 +262,18 @@ def run_ensemble(s: Settings, seeds, out: str | os.PathLike, *, workers: int = 1
     seeds = parse_seeds(seeds)
     if len(seeds) < 2:
         raise CalibError(f"an ensemble needs at least 2 seeds, got {seeds}")
+    workers = check_workers(workers)
     simulator = sim if sim is not None else get_simulator(s.simulator)
     check_settings(s.replace(seed=seeds[0]), simulator)
     out = Path(out)
-    _open(out, _config(s, seeds, case))
+    lock = _open(out, _config(s, seeds, case))
+    try:
+        return _run_locked(s, seeds, out, workers, sim, simulator, case, progress, figures, probe)
+    finally:
+        lock.release()
+
+
+def _run_locked(s, seeds, out, workers, sim, simulator, case, progress, figures, probe) -> EnsembleResult:
     pool = Pool(workers, sim)
     tick = (lambda stage: (lambda k, n: progress(stage, k, n))) if progress else (lambda stage: None)
     try:
@@ -222,6 +281,9 @@ def run_ensemble(s: Settings, seeds, out: str | os.PathLike, *, workers: int = 1
         if progress:
             progress("ensemble: seeds", 0, len(jobs))
         got = pool.map(calibrate_seed, jobs, tick("ensemble: seeds"))
+        for k, r in zip(seeds, got):  # a seed refused as bad input (a tampered run directory) is bad input
+            if isinstance(r, (CalibError, SetupError)):
+                raise CalibError(f"seed {k} ({str(out / f'seed-{k}')!r}): {r}") from r
         per_seed = {k: r for k, r in zip(seeds, got) if not isinstance(r, BaseException)}
         failures = {k: f"{type(r).__name__}: {r}" for k, r in zip(seeds, got) if isinstance(r, BaseException)}
         if any(r.status is Status.INTERRUPTED for r in per_seed.values()):

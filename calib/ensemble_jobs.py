@@ -37,10 +37,13 @@ def calibrate_seed(job: SeedJob, sim=None) -> CalibrationResult:
     from .runfiles import write_run_files
 
     s = Settings(**job.settings)
-    rd = RunDirectory(job.path)
-    res, last = run_calibration(s, sim if sim is not None else get_simulator(s.simulator), rd, case=job.case)
-    if res.status is not Status.INTERRUPTED:
-        write_run_files(rd, res, last, s, job.case, figures=job.figures)
+    rd = RunDirectory(job.path, ensemble_member=True)  # the ensemble's process holds the ensemble's lock
+    try:
+        res, last = run_calibration(s, sim if sim is not None else get_simulator(s.simulator), rd, case=job.case)
+        if res.status is not Status.INTERRUPTED:
+            write_run_files(rd, res, last, s, job.case, figures=job.figures)
+    finally:
+        rd.release()  # a worker process goes on to other seeds
     return res
 
 

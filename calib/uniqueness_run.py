@@ -20,24 +20,39 @@ SCAN_CODES = ("several_branches", "auxetic_branch", "answer_off_scan", "no_branc
 
 
 def scan_run_directory(path: str | os.PathLike, *, engine: str = "linear", ratios=RATIOS, workers: int = 1,
-                       progress=None) -> tuple[ScanResult, dict]:
+                       progress=None, rundir: RunDirectory | None = None) -> tuple[ScanResult, dict]:
     """Scan the finished run in ``path`` around its answer; write its files; return the scan and files.
 
     The scan uses the run's packing (``packing.npz`` or the ``--packing`` file; a ``recompact``
     run compacts from its seed at each evaluation) and test settings. ``result.json`` gets the
     scan's warnings (atomically).
 
+    ``rundir`` is the run's :class:`RunDirectory` when the caller holds its lock already
+    (``stiffcal calibrate --scan``); otherwise the scan takes the lock while it writes.
+
     Raises
     ------
     RunDirectoryError
-        ``path`` holds no finished calibration (no ``result.json``).
+        ``path`` holds no finished calibration (no ``result.json``), or another process writes it.
     """
-    rd = RunDirectory(path)
+    rd = rundir if rundir is not None else RunDirectory(path)
+    mine = rundir is None
+    if not rd.path.is_dir():
+        raise RunDirectoryError(f"run directory {str(rd.path)!r} does not exist")
     cfg = rd.read_config()
     if not rd.result_file.exists():
         raise RunDirectoryError(f"{str(rd.path)!r} holds no finished calibration (no result.json); "
                                 "finish it with stiffcal calibrate --resume first")
-    result = json.loads(rd.result_file.read_text())
+    rd.lock()  # scan.json, scan.png and result.json are rewritten: no calibration may be writing them
+    try:
+        return _scan_locked(rd, cfg, engine, ratios, workers, progress)
+    finally:
+        if mine:
+            rd.release()
+
+
+def _scan_locked(rd: RunDirectory, cfg: dict, engine, ratios, workers, progress) -> tuple[ScanResult, dict]:
+    result = read_result(rd)
     stored = cfg["settings"] if "version" in cfg else {**LEGACY_DEFAULTS, **cfg["settings"]}
     s = settings_from_dict(stored, str(rd.config_file))
     packing = (str(rd.packing_file) if rd.packing_file.exists() else s.packing) if s.mode == "retest" else None
@@ -45,12 +60,32 @@ def scan_run_directory(path: str | os.PathLike, *, engine: str = "linear", ratio
     files = {"scan": str(rd.path / "scan.json"), "figure": str(rd.path / "scan.png")}
     atomic_write_text(rd.path / "scan.json", json.dumps(_clean(sr.as_dict()), indent=2))
     plot_scan(sr, rd.path / "scan.png")
-    result["warnings"] = [w for w in result.get("warnings", []) if w.get("code") not in SCAN_CODES] + sr.warnings
+    result["warnings"] = [w for w in result.get("warnings", [])
+                          if not (isinstance(w, dict) and w.get("code") in SCAN_CODES)] + sr.warnings
     result["scan"] = {"engine": sr.engine, "branches": len([b for b in sr.branches if b.get("converged")]),
                       "auxetic": len([b for b in sr.branches if b.get("converged") and b.get("auxetic")]),
                       "returned": sr.returned, "file": files["scan"]}
     rd.write_result(result)
     return sr, files
+
+
+def read_result(rd: RunDirectory) -> dict:
+    """``result.json`` of a finished run, checked to hold a result (``x.kn``, ``x.ks``)."""
+    try:
+        result = json.loads(rd.result_file.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise RunDirectoryError(f"cannot read {str(rd.result_file)!r}: {exc}") from None
+    x = result.get("x") if isinstance(result, dict) else None
+    try:
+        ok = isinstance(x, dict) and all(float(x[k]) > 0 for k in ("kn", "ks"))
+    except (KeyError, TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise RunDirectoryError(f"{str(rd.result_file)!r} holds no result with positive x.kn and x.ks; it was "
+                                "not written by stiffcal calibrate")
+    if not isinstance(result.get("warnings", []), list):
+        raise RunDirectoryError(f"{str(rd.result_file)!r}: warnings = {result['warnings']!r} is not a list")
+    return result
 
 
 def _clean(o):

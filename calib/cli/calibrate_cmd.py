@@ -272,7 +272,7 @@ def run(args) -> int:
     outer("calibrate: evaluations", 0, total)
     try:
         result, last = run_calibration(settings, sim, rundir, inner, on_eval, case=case,
-                                       probe=args.sensitivity == "probe")
+                                       probe=args.sensitivity == "probe", new_run=not args.resume)
     except KeyboardInterrupt:  # before the first judged evaluation
         import sys
 
@@ -298,7 +298,7 @@ def run(args) -> int:
         from ..uniqueness_run import SCAN_CODES, scan_run_directory
 
         sr, files = scan_run_directory(rundir.path, engine=args.scan_simulator, ratios=scan_ratios,
-                                       workers=args.workers or 1, progress=progress_for(args))
+                                       workers=args.workers or 1, progress=progress_for(args), rundir=rundir)
         d["warnings"] = [w for w in d["warnings"] if w["code"] not in SCAN_CODES] + sr.warnings
         d["scan"] = {**sr.as_dict(), "files": files}
     from ..sensitivity import interval_lines, propagate, sensitivity_lines

@@ -112,8 +112,8 @@ def test_torn_last_row_is_dropped_said_and_rerun(specimen, tmp_path):
     assert again.returncode == 0, again.stderr
     assert "cut off mid-write" in again.stderr
     assert json.loads(again.stdout)["x"] == json.loads(full.stdout)["x"]
-    def no_time(t):
-        return [line.split(",")[:9] + line.split(",")[10:] for line in t.splitlines()]
+    def no_time(t):  # the wall time, and the row digest that covers it
+        return [line.split(",")[:9] + line.split(",")[10:-1] for line in t.splitlines()]
 
     # the cut evaluation was run again; every row but its wall time is as before
     assert no_time((run / "history.csv").read_text()) == no_time(text)
