@@ -1,0 +1,183 @@
+"""A run directory is one run, written by one process (issue 27, items 1 and 2).
+
+Each test drives the real ``stiffcal calibrate`` in a subprocess (the exact ``linear`` engine on
+a small numba-made packing, about a second a run). Where a second writer is needed, the test
+process itself holds the lock, so nothing depends on how fast either process runs.
+"""
+
+import csv
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from calib.errors import RunDirectoryError
+from calib.rundir import RunDirectory
+from calib.runlock import RunLock
+
+ROOT = Path(__file__).resolve().parents[2]
+LINEAR = ("--simulator", "linear", "--E", "2e7", "--nu", "0.15", "--convention", "intrinsic")
+
+
+def _stiffcal(*args, cwd=ROOT):
+    return subprocess.run([sys.executable, "-m", "calib.cli.main", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=600)
+
+
+def _rows(run: Path) -> list[dict]:
+    with open(run / "history.csv") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _one_line(out) -> str:
+    assert out.returncode == 2, (out.returncode, out.stderr)
+    assert out.stderr.count("\n") == 1 and "Traceback" not in out.stderr, out.stderr
+    return out.stderr
+
+
+@pytest.fixture()
+def specimen(tmp_path, packing2d):
+    f = tmp_path / "p.npz"
+    packing2d.save(f)
+    return f
+
+
+@pytest.fixture()
+def finished(specimen, tmp_path):
+    run = tmp_path / "r"
+    out = _stiffcal("calibrate", *LINEAR, "--packing", str(specimen), "-o", str(run), "--quiet")
+    assert out.returncode == 0, out.stderr
+    return run
+
+
+# ------------------------------------------------------------------------------ item 1: one writer
+def test_resume_while_another_process_writes_is_refused_naming_it(finished):
+    rows = _rows(finished)
+    lock = RunLock(finished)
+    lock.acquire()  # this test process plays the run that is still writing
+    try:
+        err = _one_line(_stiffcal("calibrate", "--resume", str(finished), "--quiet"))
+    finally:
+        lock.release()
+    assert str(finished) in err and "in use by process" in err and f"process {__import__('os').getpid()}" in err
+    assert _rows(finished) == rows
+    again = _stiffcal("calibrate", "--resume", str(finished), "--quiet")  # free again: the resume goes on
+    assert again.returncode == 0, again.stderr
+    assert len(_rows(finished)) == len(rows)  # replayed from the history, nothing written twice
+
+
+def test_a_new_run_on_a_directory_being_written_is_refused(specimen, tmp_path):
+    run = tmp_path / "new"
+    run.mkdir()
+    lock = RunLock(run)
+    lock.acquire()
+    try:
+        err = _one_line(_stiffcal("calibrate", *LINEAR, "--packing", str(specimen), "-o", str(run), "--quiet"))
+    finally:
+        lock.release()
+    assert "in use by process" in err
+    assert not (run / "config.json").exists() and not (run / "history.csv").exists()
+
+
+def test_a_killed_writer_leaves_no_stale_lock(finished):
+    """kill -9 of the lock holder: the kernel frees the lock, the next resume runs."""
+    holder = subprocess.Popen([sys.executable, "-c", (
+        "import sys, time; from calib.runlock import RunLock; RunLock(sys.argv[1]).acquire(); "
+        "print('locked', flush=True); time.sleep(600)"), str(finished)], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        assert "in use by process" in _one_line(_stiffcal("calibrate", "--resume", str(finished), "--quiet"))
+    finally:
+        holder.kill()
+        holder.wait(timeout=60)
+    out = _stiffcal("calibrate", "--resume", str(finished), "--quiet")
+    assert out.returncode == 0, out.stderr
+
+
+def test_a_seed_is_not_resumed_while_its_ensemble_runs(finished, tmp_path):
+    ens = tmp_path / "ens"
+    ens.mkdir()
+    (ens / "ensemble_config.json").write_text("{}")  # what makes ens an ensemble directory
+    seed = ens / "seed-1"
+    shutil.copytree(finished, seed)
+    lock = RunLock(ens, "ensemble")
+    lock.acquire()
+    try:
+        err = _one_line(_stiffcal("calibrate", "--resume", str(seed), "--quiet"))
+    finally:
+        lock.release()
+    assert "is a seed of the ensemble" in err and "in use by process" in err
+
+
+def test_lock_is_exclusive_within_one_process_and_reusable_after_release(tmp_path):
+    a, b = RunLock(tmp_path), RunLock(tmp_path)
+    a.acquire()
+    a.acquire()  # idempotent for its holder
+    with pytest.raises(RunDirectoryError, match="in use by process"):
+        b.acquire()
+    a.release()
+    b.acquire()
+    b.release()
+
+
+# ------------------------------------------------------------------------ item 2: one run, one set of files
+def test_a_config_copied_from_another_run_is_refused(specimen, tmp_path, finished):
+    other = tmp_path / "other"
+    out = _stiffcal("calibrate", "--simulator", "linear", "--E", "3e7", "--nu", "0.1", "--convention", "intrinsic",
+                    "--packing", str(specimen), "-o", str(other), "--quiet")
+    assert out.returncode == 0, out.stderr
+    rows = _rows(finished)
+    (finished / "result.json").unlink()
+    shutil.copy(other / "config.json", finished / "config.json")
+    err = _one_line(_stiffcal("calibrate", "--resume", str(finished), "--quiet"))
+    assert "history.csv" in err and "line 2" in err and "two runs" in err
+    assert _rows(finished) == rows and not (finished / "result.json").exists()
+
+
+def test_an_edited_history_value_is_refused_naming_the_line(finished):
+    lines = (finished / "history.csv").read_text().splitlines(keepends=True)
+    cells = lines[2].split(",")
+    cells[3] = repr(float(cells[3]) * 1.01)  # E* of the second evaluation, 1% off
+    lines[2] = ",".join(cells)
+    (finished / "history.csv").write_text("".join(lines))
+    err = _one_line(_stiffcal("calibrate", "--resume", str(finished), "--quiet"))
+    assert "line 3" in err and "does not belong" in err
+
+
+def test_a_packing_the_config_does_not_know_is_refused(finished, specimen):
+    shutil.copy(specimen, finished / "packing.npz")
+    err = _one_line(_stiffcal("calibrate", "--resume", str(finished), "--quiet"))
+    assert "packing.npz" in err and "two runs" in err
+
+
+def test_history_rows_chain_to_the_run_id(finished):
+    """The digest column is the documented SHA-256 chain, recomputed here independently."""
+    import hashlib
+
+    run_id = json.loads((finished / "config.json").read_text())["run_id"]
+    prev = run_id
+    lines = (finished / "history.csv").read_text().splitlines()
+    assert lines[0].endswith(",digest")
+    for line in lines[1:]:
+        body, digest = line.rsplit(",", 1)
+        assert digest == hashlib.sha256(f"{prev}\n{body}".encode()).hexdigest()[:16]
+        prev = digest
+
+
+def test_discarding_a_refused_run_removes_the_folders_it_made(tmp_path):
+    keep = tmp_path / "keep"
+    keep.mkdir()
+    (keep / "mine.txt").write_text("x")
+    rd = RunDirectory(tmp_path / "runs" / "deep" / "r")
+    rd.lock()
+    rd.create({"E": 1.0})
+    rd.discard_new()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep"]
+    rd2 = RunDirectory(keep)  # a folder the user made and keeps files in stays
+    rd2.lock()
+    rd2.create({"E": 1.0})
+    rd2.discard_new()
+    assert sorted(p.name for p in keep.iterdir()) == ["mine.txt"]
