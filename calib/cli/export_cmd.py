@@ -73,7 +73,7 @@ def run(args) -> int:
     from ..export import export_text
     from .packing_io import check_outputs
 
-    check_outputs(output=args.output)
+    check_outputs({"run_dir": args.run_dir}, output=args.output)
     model = _model(args)
     text = export_text(model, args.to)
     obj = {"to": args.to, "model": model.as_dict()}

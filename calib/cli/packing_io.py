@@ -66,14 +66,76 @@ def load_cli_packing(path: str, *, box: str | None = None, stress: float | None 
     return packing, fmt
 
 
-def check_outputs(**paths: str | None) -> None:
-    """Refuse outputs whose folder does not exist (``option name -> path``; None is skipped)."""
-    for name, path in paths.items():
+def check_outputs(inputs: dict[str, str | None] | None = None, **paths: str | None) -> None:
+    """Refuse, before any work, every output that would fail or destroy something.
+
+    ``paths`` maps an option name to the file it writes (``None`` is skipped), ``inputs`` an
+    option name to a file the command reads. An output is refused when its folder does not exist,
+    when it is an existing folder, when it is one of the command's inputs (the same file by any
+    path, links included) or another output of the command, and when it is a file of a run
+    directory (:data:`calib.rundir.RUN_FILES`, ``contact_model.*``), which only the run writes.
+    """
+    check_output_files(list(paths.items()), inputs)
+
+
+def check_output_files(paths: list[tuple[str, str | None]], inputs: dict | None = None) -> None:
+    """:func:`check_outputs` for ``(option name, path)`` pairs, where one option may write several files."""
+    from ..rundir import RUN_FILES
+
+    seen: dict[str, str] = {}
+    reads = {name: path for name, path in (inputs or {}).items() if path}
+    for name, path in paths:
         if not path:
             continue
-        folder = os.path.dirname(os.path.abspath(path))
+        opt = f"--{name.replace('_', '-')}"
+        full = os.path.abspath(path)
+        folder = os.path.dirname(full)
         if not os.path.isdir(folder):
-            raise UsageError(f"--{name.replace('_', '-')} = {path!r}: folder {folder!r} does not exist")
+            raise UsageError(f"{opt} = {path!r}: folder {folder!r} does not exist")
+        if os.path.isdir(full):
+            raise UsageError(f"{opt} = {path!r} is an existing folder; give a file name")
+        for iname, ipath in reads.items():
+            if _same_file(full, ipath):
+                raise UsageError(f"{opt} = {path!r} is the input --{iname.replace('_', '-')} = {ipath!r}; "
+                                 "an output never replaces an input: choose another name")
+        real = os.path.realpath(full)
+        if real in seen:
+            raise UsageError(f"{opt} = {path!r} and {seen[real]} name the same file; give each output its own name")
+        seen[real] = f"{opt} = {path!r}"
+        base = os.path.basename(real)
+        if (base in RUN_FILES or base.startswith("contact_model.")) and _is_run_directory(os.path.dirname(real)):
+            raise UsageError(f"{opt} = {path!r} is a file of the run directory {os.path.dirname(real)!r}, which only "
+                             "its run writes: choose a file outside it")
+
+
+def check_output_dir(name: str, path: str | None, files: tuple[str, ...], inputs: dict | None = None) -> None:
+    """Refuse an output folder that is a file, or a run directory whose own ``files`` it would replace."""
+    if not path:
+        return
+    opt = f"--{name.replace('_', '-')}"
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise UsageError(f"{opt} = {path!r} is an existing file; give a folder")
+    if _is_run_directory(path):
+        raise UsageError(f"{opt} = {path!r} is a calibration run directory, whose {', '.join(files)} only its "
+                         "run writes: choose another folder")
+    parent = os.path.abspath(path)
+    while not os.path.exists(parent):
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent):
+        raise UsageError(f"{opt} = {path!r}: {parent!r} is a file, not a folder")
+    if os.path.isdir(path):  # the files it will hold, against the inputs
+        check_output_files([(name, os.path.join(path, f)) for f in files], inputs)
+
+
+def _same_file(a: str, b: str) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.realpath(a) == os.path.realpath(b)
+
+
+def _is_run_directory(folder: str) -> bool:
+    return any(os.path.exists(os.path.join(folder, f)) for f in ("config.json", "history.csv", "ensemble_config.json"))
 
 
 def write_packing_files(packing, output: str, *, text: str | None = None, vtk: str | None = None,

@@ -14,7 +14,7 @@ import argparse
 import os
 
 from .common import add_json, add_notes, emit, progress_for, subparser
-from .packing_io import add_import_options, check_outputs, load_cli_packing, write_packing_files
+from .packing_io import add_import_options, check_output_dir, check_output_files, load_cli_packing, write_packing_files
 
 #: ``pack`` options that only make sense when generating (default None so ``--from`` can refuse them).
 _GENERATION = {"n": 1833, "radius": 0.1, "rmax": None, "psd": None, "porosity": None, "seed": 1,
@@ -128,8 +128,10 @@ def _psd(text: str):
 
 
 def cmd_pack(args) -> int:
-    check_outputs(output=args.output, export_text=args.export_text, export_lammps=args.export_lammps,
-                  export_vtk=args.export_vtk and args.export_vtk + "_particles.vtk")
+    vtk = [f"{args.export_vtk}_{k}.vtk" for k in ("particles", "contacts")] if args.export_vtk else []
+    check_output_files([("output", args.output), ("export_text", args.export_text),
+                        ("export_lammps", args.export_lammps)] + [("export_vtk", f) for f in vtk],
+                       {"from": args.from_file})
     packing = _imported(args) if args.from_file else _generated(args)
     files = write_packing_files(packing, args.output, text=args.export_text, vtk=args.export_vtk,
                                 lammps=args.export_lammps)
@@ -218,6 +220,7 @@ def cmd_test(args) -> int:
     from simulators.registry import get_simulator
     from simulators.spec import TestParams
 
+    check_output_dir("out_dir", args.out_dir, ("curves.csv", "curves.png"), {"packing": args.packing})
     packing = _load(args)
     params = TestParams(kn=args.kn, ks=args.ks, friction=args.friction, damping=args.damping,
                         strain=args.strain, strain_rate=args.rate, stress=args.stress,

@@ -181,3 +181,39 @@ def test_discarding_a_refused_run_removes_the_folders_it_made(tmp_path):
     rd2.create({"E": 1.0})
     rd2.discard_new()
     assert sorted(p.name for p in keep.iterdir()) == ["mine.txt"]
+
+
+# ------------------------------------------------------------ item 3: outputs never overwrite inputs
+def _digests(folder: Path) -> dict:
+    import hashlib
+
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.iterdir()) if p.is_file()}
+
+
+@pytest.mark.parametrize("argv, words", [
+    (("export", "{run}", "--to", "json", "-o", "{run}/result.json"), "is a file of the run directory"),
+    (("export", "{run}", "--to", "lammps", "-o", "{run}/history.csv"), "is a file of the run directory"),
+    (("export", "{run}", "--to", "lammps", "-o", "{run}/contact_model.lmp"), "is a file of the run directory"),
+    (("pack", "--n", "50", "-o", "{tmp}/out.npz", "--export-text", "{tmp}/out.npz"), "name the same file"),
+    (("pack", "--from", "{packing}", "-o", "{packing}"), "is the input --from"),
+    (("pack", "--from", "{link}", "-o", "{packing}"), "is the input --from"),
+    (("pack", "--from", "{packing}", "-o", "{tmp}/x.npz", "--export-vtk", "{tmp}/v", "--export-text",
+      "{tmp}/v_contacts.vtk"), "name the same file"),
+    (("test", "--packing", "{packing}", "--kn", "1e8", "--ks", "5e7", "--out-dir", "{run}"), "is a calibration run"),
+    (("test", "--packing", "{packing}", "--kn", "1e8", "--ks", "5e7", "--out-dir", "{packing}"), "is an existing file"),
+    (("export", "{run}", "--to", "json", "-o", "{tmp}"), "is an existing folder"),
+])
+def test_an_output_that_would_replace_an_input_or_a_run_file_is_refused(finished, specimen, tmp_path, argv, words):
+    link = tmp_path / "link.npz"
+    link.symlink_to(specimen)
+    fill = {"run": str(finished), "packing": str(specimen), "link": str(link), "tmp": str(tmp_path)}
+    before, files_before = _digests(finished), _digests(tmp_path)
+    err = _one_line(_stiffcal(*(a.format(**fill) for a in argv)))
+    assert words in err
+    assert _digests(finished) == before and _digests(tmp_path) == files_before  # nothing written, nothing replaced
+
+
+def test_export_beside_a_run_is_fine(finished, tmp_path):
+    out = _stiffcal("export", str(finished), "--to", "lammps", "-o", str(finished / "mine.lmp"))
+    assert out.returncode == 0, out.stderr
+    assert "pair_style" in (finished / "mine.lmp").read_text()
