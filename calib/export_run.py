@@ -35,7 +35,18 @@ def model_from_run(run_dir: str | os.PathLike) -> ContactModel:
         what = ("has not finished; continue it with stiffcal calibrate --resume " + d
                 if os.path.exists(cfg_file) else "is not a stiffcal run directory")
         raise RunDirectoryError(f"{d!r} has no result.json: the run {what}")
-    res, cfg = _read_json(res_file), (_read_json(cfg_file) if os.path.exists(cfg_file) else {})
+    if not os.path.exists(cfg_file):
+        raise RunDirectoryError(f"{d!r} has result.json but no config.json: the run's dimension, friction, damping "
+                                "and target are unknown, and an export would guess them; restore config.json")
+    res = _read_json(res_file)
+    if not isinstance(res, dict):
+        raise RunDirectoryError(f"{res_file!r} holds {type(res).__name__}, not a calibration result")
+    from .rundir import RunDirectory
+    from .settings import LEGACY_DEFAULTS, settings_from_dict
+
+    cfg = RunDirectory(d).read_config()
+    stored = cfg["settings"] if "version" in cfg else {**LEGACY_DEFAULTS, **cfg["settings"]}
+    st = settings_from_dict(stored, cfg_file)
     if not res.get("success"):
         raise RunDirectoryError(f"the run in {d!r} did not converge (status {res.get('status')}: "
                                 f"{res.get('message', 'no message')}); its best point is no calibration: "
@@ -44,16 +55,16 @@ def model_from_run(run_dir: str | os.PathLike) -> ContactModel:
         kn, ks = float(res["x"]["kn"]), float(res["x"]["ks"])
     except (KeyError, TypeError, ValueError):
         raise RunDirectoryError(f"{res_file!r} has no x.kn and x.ks") from None
-    s = cfg.get("settings", {})
-    dim = int(s.get("dim", 2))
-    info = _packing_info(d, s.get("packing"), s.get("stress"))
-    if info.get("radius") is None and s.get("radius"):
-        rmin, rmax = float(s["radius"]), float(s.get("rmax") or s["radius"])
+    dim = st.dim
+    info = _packing_info(d, st.packing, st.stress)
+    if info.get("radius") is None and st.radius:
+        rmin, rmax = float(st.radius), float(st.rmax or st.radius)
         info.update(radius=0.5 * (rmin + rmax), radius_range=(rmin, rmax))
     mtime = datetime.fromtimestamp(os.path.getmtime(res_file), tz=timezone.utc)
-    return ContactModel(kn=kn, ks=ks, friction=float(s.get("friction", 1.0)), damping=float(s.get("damping", 0.7)),
-                        dim=dim, E=s.get("E"), nu=s.get("nu"),
-                        convention=res.get("convention") or (s.get("convention") if dim == 2 else "3d"),
+    conv = res.get("convention") if isinstance(res.get("convention"), str) else None
+    return ContactModel(kn=kn, ks=ks, friction=float(st.friction), damping=float(st.damping),
+                        dim=dim, E=st.E, nu=st.nu,
+                        convention=conv or (st.convention if dim == 2 else "3d"),
                         date=mtime.strftime("%Y-%m-%d %H:%M UTC"), source=os.path.abspath(d), **info)
 
 
@@ -61,7 +72,7 @@ def _read_json(path: str) -> dict:
     try:
         with open(path, encoding="utf-8") as fh:
             return json.load(fh)
-    except (OSError, json.JSONDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise RunDirectoryError(f"cannot read {path!r}: {exc}") from None
 
 

@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from simulators.atomic import atomic_write_text
+from simulators.atomic import os_reason as _why
 from simulators.io import packing_digest as file_sha256
 
 from .errors import RunDirectoryError
@@ -410,16 +411,6 @@ def _parse_row(line: str, header: list[str]) -> tuple[Evaluation, str, str | Non
     return ev, text, got
 
 
-_REASONS = {"ENOSPC": "no space left on the device", "EDQUOT": "disk quota exceeded",
-            "EROFS": "read-only file system", "EACCES": "permission denied", "EPERM": "operation not permitted"}
-
-
-def _why(exc: OSError) -> str:
-    """Why a file could not be written, in words (no space, read-only, permission...)."""
-    import errno
-
-    name = errno.errorcode.get(exc.errno or 0, "")
-    return _REASONS.get(name, exc.strerror or str(exc))
 
 
 def _fmt(v) -> str:

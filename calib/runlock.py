@@ -73,8 +73,11 @@ class RunLock:
             raise RunDirectoryError(
                 f"{self.what} {str(self.folder)!r} is in use by {holder}; two writers would mix their "
                 "evaluations: wait for it to finish (or stop it), or choose another -o") from None
-        os.ftruncate(fd, 0)
-        os.write(fd, f"{os.getpid()}\n{' '.join(sys.argv)[:500]}\n".encode("utf-8", "replace"))
+        try:  # who holds it, for a second writer's message: best effort (a full disk still locks)
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n{' '.join(sys.argv)[:500]}\n".encode("utf-8", "replace"))
+        except OSError:
+            pass
         self._fd = fd
 
     def release(self) -> None:

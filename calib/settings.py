@@ -176,8 +176,10 @@ def settings_from_dict(data: dict, source: str) -> Settings:
             + ([f"missing settings: {', '.join(missing)}"] if missing else [])))
     try:
         return Settings(**data)
-    except TypeError as exc:
+    except CalibError as exc:
         raise CalibError(f"{source}: {exc}") from None
+    except (TypeError, ValueError, AttributeError) as exc:  # a value of the wrong JSON type
+        raise CalibError(f"{source}: a setting has a value of the wrong type ({exc})") from None
 
 
 def load_config(path: str) -> dict:

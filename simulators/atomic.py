@@ -9,9 +9,21 @@ results, CSV tables, plots).
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import tempfile
 from typing import IO, Callable, Iterator
+
+from .errors import OutputError
+
+_REASONS = {"ENOSPC": "no space left on the device", "EDQUOT": "disk quota exceeded",
+            "EROFS": "read-only file system", "EACCES": "permission denied", "EPERM": "operation not permitted",
+            "EFBIG": "file too large", "ENOENT": "no such folder"}
+
+
+def os_reason(exc: OSError) -> str:
+    """Why an operating-system call failed, in words (no space, read-only, permission...)."""
+    return _REASONS.get(errno.errorcode.get(exc.errno or 0, ""), exc.strerror or str(exc))
 
 
 @contextlib.contextmanager
@@ -29,14 +41,18 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", *, fsync: bool = False
 
     Raises
     ------
-    OSError
-        If the directory does not exist or cannot be written (the target is left untouched).
+    OutputError
+        If the directory does not exist or cannot be written, or the disk is full: the message
+        names ``path`` (not the temporary) and why; the target is left untouched.
     """
     if mode not in ("w", "wb"):
         raise ValueError(f"mode = {mode!r} must be 'w' or 'wb'")
     target = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(target))
-    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(target)}.", suffix=".tmp", dir=folder)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(target)}.", suffix=".tmp", dir=folder)
+    except OSError as exc:
+        raise OutputError(f"cannot write {target!r}: {os_reason(exc)}") from None
     try:
         with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8", "newline": "\n"})) as fh:
             yield fh
@@ -45,9 +61,11 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", *, fsync: bool = False
                 os.fsync(fh.fileno())
         os.chmod(tmp, 0o644)
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(OSError):
             os.remove(tmp)
+        if isinstance(exc, OSError) and not isinstance(exc, OutputError):
+            raise OutputError(f"cannot write {target!r}: {os_reason(exc)}") from None
         raise
 
 

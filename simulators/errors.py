@@ -34,6 +34,14 @@ class UnsupportedError(SetupError):
     """The simulator does not support the requested dimension or test."""
 
 
+class OutputError(SimulatorError, OSError):
+    """A file that cannot be written: no space, a read-only file system, no permission (its
+    message names the file and why; :func:`simulators.atomic.atomic_open` raises it)."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
 class RunError(SimulatorError, RuntimeError):
     """A run that started but failed."""
 

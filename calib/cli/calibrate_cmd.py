@@ -189,6 +189,20 @@ def _export(rundir, codes: list[str], converged: bool) -> list[str]:
     return out
 
 
+def _write_files(rundir, result, last, settings, case) -> dict:
+    """:func:`write_run_files`; a file that cannot be written is said with how to finish the run."""
+    from simulators.errors import OutputError
+
+    from ..errors import RunDirectoryError
+    from ..runfiles import write_run_files
+
+    try:
+        return write_run_files(rundir, result, last, settings, case)
+    except OutputError as exc:
+        raise RunDirectoryError(f"{exc}; the history is kept: once it can be written, stiffcal calibrate "
+                                f"--resume {rundir.path} writes the result without running again") from None
+
+
 def _target_sd(text: str | None, e_only: bool) -> tuple[float, float] | None:
     """``--target-sd E_SD,NU_SD`` as two standard deviations >= 0 (None if not given)."""
     if text is None:
@@ -210,7 +224,7 @@ def run(args) -> int:
     from ..calibrate import check_settings, make_target, run_calibration
     from ..errors import UsageError
     from ..result import Status
-    from ..runfiles import result_record, write_run_files
+    from ..runfiles import result_record
     from ..rundir import RunDirectory
     from ..settings import LEGACY_DEFAULTS, settings_from_dict
 
@@ -291,7 +305,7 @@ def run(args) -> int:
         if args.json:
             emit(args, result_record(result, settings, rundir), "")
         return 130
-    d = write_run_files(rundir, result, last, settings, case)
+    d = _write_files(rundir, result, last, settings, case)
     if args.to:
         d["files"] = {"contact_model": _export(rundir, args.to, result.success)}
     if args.scan and result.success:

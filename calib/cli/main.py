@@ -85,11 +85,11 @@ def build_parser() -> argparse.ArgumentParser:
 def user_errors() -> tuple[type[BaseException], ...]:
     """Exception types that mean 'bad input': one line on stderr, exit 2."""
     from homog.errors import HomogError
-    from simulators.errors import SetupError
+    from simulators.errors import OutputError, SetupError
 
     from ..errors import CalibError, UsageError
 
-    return (HomogError, SetupError, CalibError, UsageError, FileNotFoundError, IsADirectoryError,
+    return (HomogError, SetupError, CalibError, UsageError, OutputError, FileNotFoundError, IsADirectoryError,
             PermissionError)
 
 
@@ -103,26 +103,47 @@ def main(argv: list[str] | None = None) -> int:
 
     if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
         signal.signal(signal.SIGTERM, _terminate)
-    parser = build_parser()
-    args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
-    logging.basicConfig(level=(logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)],
-                        format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 0
-    from simulators.errors import RunError
+    command = "start-up"
+    try:  # an interrupt while the modules load or the arguments parse is an interrupt too
+        parser = build_parser()
+        args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
+        command = args.command or command
+        _configure_output(args.verbose)
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return 0
+        from simulators.errors import RunError
 
-    try:
-        return int(args.func(args) or 0)
-    except user_errors() as exc:
-        print(f"stiffcal {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except RunError as exc:
-        print(f"stiffcal {args.command}: run failed: {exc}", file=sys.stderr)
-        return 1
+        try:
+            return int(args.func(args) or 0)
+        except user_errors() as exc:
+            print(f"stiffcal {command}: error: {exc}", file=sys.stderr)
+            return 2
+        except RunError as exc:
+            print(f"stiffcal {command}: run failed: {exc}", file=sys.stderr)
+            return 1
+        except OSError as exc:  # a file the operating system refused, read or written, named with why
+            from simulators.atomic import os_reason
+
+            where = f"cannot use {exc.filename!r}: " if getattr(exc, "filename", None) else ""
+            print(f"stiffcal {command}: error: {where}{os_reason(exc)}", file=sys.stderr)
+            return 2
     except KeyboardInterrupt:
-        print(f"stiffcal {args.command}: interrupted", file=sys.stderr)
+        print(f"stiffcal {command}: interrupted", file=sys.stderr)
         return 130
+
+
+def _configure_output(verbose: int) -> None:
+    """Log to stderr at the level of ``-v``; numpy's floating-point RuntimeWarnings only with ``-v``
+    (the commands check their results and say what went wrong in one line)."""
+    import warnings
+
+    logging.basicConfig(level=(logging.WARNING, logging.INFO, logging.DEBUG)[min(verbose, 2)],
+                        format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
+    if verbose:
+        logging.captureWarnings(True)
+    else:
+        warnings.filterwarnings("ignore", category=RuntimeWarning)
 
 
 if __name__ == "__main__":  # pragma: no cover

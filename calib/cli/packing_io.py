@@ -92,6 +92,7 @@ def check_output_files(paths: list[tuple[str, str | None]], inputs: dict | None 
         folder = os.path.dirname(full)
         if not os.path.isdir(folder):
             raise UsageError(f"{opt} = {path!r}: folder {folder!r} does not exist")
+        _check_writable(opt, path, folder)
         if os.path.isdir(full):
             raise UsageError(f"{opt} = {path!r} is an existing folder; give a file name")
         for iname, ipath in reads.items():
@@ -123,8 +124,25 @@ def check_output_dir(name: str, path: str | None, files: tuple[str, ...], inputs
         parent = os.path.dirname(parent)
     if not os.path.isdir(parent):
         raise UsageError(f"{opt} = {path!r}: {parent!r} is a file, not a folder")
+    _check_writable(opt, path, parent)
     if os.path.isdir(path):  # the files it will hold, against the inputs
         check_output_files([(name, os.path.join(path, f)) for f in files], inputs)
+
+
+def _check_writable(opt: str, path: str, folder: str) -> None:
+    """Refuse a folder this process cannot write (read-only file system, no permission) before any work."""
+    if not os.access(folder, os.W_OK | os.X_OK):
+        import errno
+
+        from simulators.atomic import os_reason
+
+        try:  # why, in words: access() says only no
+            os.statvfs(folder)
+            ro = bool(os.statvfs(folder).f_flag & os.ST_RDONLY)
+        except OSError:
+            ro = False
+        why = os_reason(OSError(errno.EROFS if ro else errno.EACCES, ""))
+        raise UsageError(f"{opt} = {path!r}: folder {folder!r} cannot be written ({why})")
 
 
 def _same_file(a: str, b: str) -> bool:

@@ -11,6 +11,7 @@ lateral strain.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 
 from .common import add_json, add_notes, emit, progress_for, subparser
@@ -263,6 +264,16 @@ def _write_curves(res, out_dir: str) -> dict:
     """``curves.csv`` and ``curves.png`` of both tests in ``out_dir`` (:mod:`calib.curves`)."""
     from ..curves import plot_stress_strain, write_curves_csv
 
-    csv = str(write_curves_csv(res, os.path.join(out_dir, "curves.csv")))
-    png = str(plot_stress_strain(res, os.path.join(out_dir, "curves.png")))
+    made = not os.path.exists(out_dir)
+    try:
+        csv = str(write_curves_csv(res, os.path.join(out_dir, "curves.csv")))
+        png = str(plot_stress_strain(res, os.path.join(out_dir, "curves.png")))
+    except OSError:
+        if made:  # a failed command leaves nothing behind: the folder it made, and what it wrote there
+            for f in ("curves.csv", "curves.png"):
+                with contextlib.suppress(OSError):
+                    os.remove(os.path.join(out_dir, f))
+            with contextlib.suppress(OSError):
+                os.removedirs(out_dir)
+        raise
     return {"csv": csv, "png": png}
