@@ -217,3 +217,84 @@ def test_export_beside_a_run_is_fine(finished, tmp_path):
     out = _stiffcal("export", str(finished), "--to", "lammps", "-o", str(finished / "mine.lmp"))
     assert out.returncode == 0, out.stderr
     assert "pair_style" in (finished / "mine.lmp").read_text()
+
+
+# ------------------------------------------------------------------ item 4: missing metadata is an error
+def test_export_of_a_run_without_its_config_is_refused_not_guessed(finished):
+    (finished / "config.json").unlink()
+    err = _one_line(_stiffcal("export", str(finished), "--to", "lammps"))
+    assert "no config.json" in err
+
+
+@pytest.mark.parametrize("content", ["[1]", "[]", '{"version": 3, "settings": {"dim": "abc"}}', "\u0000\u00ff"])
+def test_export_of_a_run_whose_config_has_the_wrong_type_is_refused(finished, content):
+    (finished / "config.json").write_text(content)
+    _one_line(_stiffcal("export", str(finished), "--to", "lammps"))
+
+
+# ------------------------------------------------------- item 5: filesystem faults, one line, resumable
+def _limited(limit_bytes: int):
+    """A child whose files may not grow past ``limit_bytes`` (the kernel answers EFBIG, a real fault)."""
+    def preexec():
+        import resource
+        import signal
+
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit_bytes, limit_bytes))
+    return preexec
+
+
+def test_a_write_fault_mid_run_is_one_line_and_the_run_resumes_to_the_same_answer(specimen, tmp_path, finished):
+    run = tmp_path / "limited"
+    cmd = [sys.executable, "-m", "calib.cli.main", "calibrate", *LINEAR, "--packing", str(specimen), "-o", str(run),
+           "--quiet"]
+    # config and history fit in 20 kB, the figures do not
+    out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=600, preexec_fn=_limited(20_000))
+    err = _one_line(out)
+    assert "cannot write" in err and "file too large" in err and f"--resume {run}" in err
+    again = _stiffcal("calibrate", "--resume", str(run), "--json", "--quiet")
+    assert again.returncode == 0, again.stderr
+    assert json.loads(again.stdout)["x"] == json.loads((finished / "result.json").read_text())["x"]
+    keys = ("kn", "ks", "E", "nu", "error")
+    assert [[r[k] for k in keys] for r in _rows(run)] == [[r[k] for k in keys] for r in _rows(finished)]
+
+
+def test_a_write_fault_at_the_start_leaves_nothing(specimen, tmp_path):
+    run = tmp_path / "limited" / "r"
+    cmd = [sys.executable, "-m", "calib.cli.main", "calibrate", *LINEAR, "--packing", str(specimen), "-o", str(run),
+           "--quiet"]
+    out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=600, preexec_fn=_limited(0))
+    assert "cannot write" in _one_line(out)
+    assert not (tmp_path / "limited").exists()
+
+
+@pytest.fixture()
+def readonly(tmp_path):
+    """A read-only folder: chmod for a user, a read-only tmpfs for root (whom chmod does not stop)."""
+    import os
+
+    d = tmp_path / "ro"
+    d.mkdir()
+    if os.geteuid() != 0:
+        d.chmod(0o555)
+        yield d
+        d.chmod(0o755)
+        return
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(d)], capture_output=True).returncode:
+        pytest.skip("cannot mount a read-only tmpfs here")
+    try:
+        yield d
+    finally:
+        subprocess.run(["umount", str(d)], capture_output=True)
+
+
+@pytest.mark.parametrize("argv", [
+    ("pack", "--n", "30", "-o", "{ro}/p.npz"),
+    ("test", "--packing", "{packing}", "--kn", "1e8", "--ks", "5e7", "--out-dir", "{ro}/t"),
+    ("export", "{run}", "--to", "yade", "-o", "{ro}/m.py"),
+    ("calibrate", *LINEAR, "--packing", "{packing}", "-o", "{ro}/r"),
+])
+def test_a_read_only_folder_is_refused_in_one_line_before_any_work(readonly, finished, specimen, argv):
+    fill = {"ro": str(readonly), "packing": str(specimen), "run": str(finished)}
+    err = _one_line(_stiffcal(*(a.format(**fill) for a in argv), "--quiet" if argv[0] != "export" else "--json"))
+    assert "read-only" in err or "permission denied" in err
