@@ -78,21 +78,6 @@ class Response:
             "warnings": [dict(w) for w in self.warnings]}
 
 
-def _packing_file_settings(over: dict) -> dict:
-    """A packing file's own dimension and confining stress, as the command line takes them."""
-    path = over.get("packing")
-    if not path:
-        return over
-    from simulators.io import load_packing
-
-    pk = load_packing(path, box=over.get("box"), stress=over.get("stress"), dim=over.get("dim"))
-    out = dict(over, packing=os.path.abspath(path))
-    out.setdefault("dim", pk.dim)
-    if out.get("stress") is None and pk.stress > 0:
-        out["stress"] = pk.stress
-    return out
-
-
 def settings(case: str | None = None, **overrides: Any) -> Settings:
     """:class:`Settings` as ``stiffcal calibrate`` builds them: ``case`` (default ``default``) < ``overrides``.
 
@@ -106,7 +91,9 @@ def settings(case: str | None = None, **overrides: Any) -> Settings:
     unknown = sorted(set(overrides) - set(Settings.__dataclass_fields__))
     if unknown:
         raise CalibError(f"unknown settings: {', '.join(unknown)}; valid: {', '.join(Settings.__dataclass_fields__)}")
-    over = _packing_file_settings({k: v for k, v in overrides.items() if v is not None or k in ("nu", "rmax")})
+    from .inputs import packing_file_settings
+
+    over = packing_file_settings({k: v for k, v in overrides.items() if v is not None or k in ("nu", "rmax")})
     if case is not None:
         return from_preset(case, **over)
     return Settings(**{**PRESETS["default"], **over})

@@ -100,6 +100,15 @@ class ContactModel:
             raise CalibError(f"radius = {self.radius!r} is outside the valid range (0, inf)")
         if self.box is not None and len(self.box) != 2 * self.dim:
             raise CalibError(f"box = {self.box!r} needs {2 * self.dim} numbers for a {self.dim}D model")
+        if self.E is not None and not (isinstance(self.E, (int, float)) and math.isfinite(self.E) and self.E > 0):
+            raise CalibError(f"E = {self.E!r} is outside the valid range (0, inf) Pa")
+        if self.nu is not None:
+            # an isotropic elastic solid: -1 < nu < 1/2 in 3D (and for the paper and plane-strain
+            # readings of a 2D test), -1 < nu < 1 for the intrinsic 2D solid
+            hi = 1.0 if (self.dim == 2 and self.convention == "intrinsic") else 0.5
+            if not (isinstance(self.nu, (int, float)) and -1.0 < self.nu < hi):
+                where = f"{self.dim}D" + (f", {self.convention} convention" if self.dim == 2 else "")
+                raise CalibError(f"nu = {self.nu!r} is outside the valid range (-1, {hi:g}) ({where})")
 
     @property
     def kw(self) -> float:

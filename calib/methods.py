@@ -26,10 +26,28 @@ if TYPE_CHECKING:  # pragma: no cover
 
 @dataclass(frozen=True)
 class MethodOption:
-    """A setting only one method reads: its :class:`~calib.settings.Settings` field and help."""
+    """A setting only one method reads: its :class:`~calib.settings.Settings` field, help and valid range.
+
+    The value must be finite and lie in the open interval ``(low, high)``; ``nonzero`` also
+    refuses 0 (a first step of zero length measures no gradient).
+    """
 
     field: str
     help: str
+    low: float = float("-inf")
+    high: float = float("inf")
+    nonzero: bool = False
+
+    def check(self, value) -> None:
+        """Raise :class:`CalibError` naming the setting, its value and the valid range."""
+        import math
+
+        from .errors import CalibError
+
+        v = float(value)
+        if not (math.isfinite(v) and self.low < v < self.high) or (self.nonzero and v == 0):
+            rng = f"({self.low:g}, {self.high:g})" + (" and not 0" if self.nonzero else "")
+            raise CalibError(f"{self.field} = {value!r} is outside the valid range {rng}: {self.help}")
 
 
 @dataclass(frozen=True)
@@ -82,10 +100,10 @@ METHODS: Mapping[str, Method] = {m.name: m for m in (
     Method("scaled", _run_scaled, description="Broyden iteration in (ln Kn, ln Ks/Kn) from the analytical "
                                               "Jacobian (uses the scaling E ~ Kn of the linear contact law)"),
     Method("paper", _run_paper, options=(
-        MethodOption("alpha_n", "first-step fraction of Kn (Eq. 36)"),
-        MethodOption("alpha_s", "first-step fraction of Ks (Eq. 36)"),
-        MethodOption("eta_n", "learning rate of Kn (Eqs. 39-40)"),
-        MethodOption("eta_s", "learning rate of Ks (Eqs. 39-40)")),
+        MethodOption("alpha_n", "first-step fraction of Kn (Eq. 36)", -1.0, 1.0, nonzero=True),
+        MethodOption("alpha_s", "first-step fraction of Ks (Eq. 36)", -1.0, 1.0, nonzero=True),
+        MethodOption("eta_n", "learning rate of Kn (Eqs. 39-40)", 0.0),
+        MethodOption("eta_s", "learning rate of Ks (Eqs. 39-40)", 0.0)),
         description="the paper's modified gradient descent (Eqs. 36-41)"),
 )}
 

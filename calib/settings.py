@@ -83,6 +83,9 @@ class Settings:
             _check_type(f.name, getattr(self, f.name), str(f.type))
         if self.method not in METHODS:
             raise CalibError(f"method = {self.method!r} is unknown; valid: {', '.join(METHODS)}")
+        for m in METHODS.values():  # every method's own settings, whichever runs (they are stored)
+            for o in m.options:
+                o.check(getattr(self, o.field))
         if not isinstance(self.options, dict):
             raise CalibError(f"options = {self.options!r} must be a table of engine options (KEY = value)")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:

@@ -149,6 +149,9 @@ class PackingSpec:
         check_range("friction", self.material.friction, 0.0, 10.0)
         check_positive("stress_tolerance", self.stress_tolerance)
         check_positive("unbalanced_tolerance", self.unbalanced_tolerance)
+        if (isinstance(self.max_steps, bool) or not isinstance(self.max_steps, (int, np.integer))
+                or self.max_steps < 1):
+            raise SetupError(f"max_steps = {self.max_steps!r} must be an integer >= 1 (the compaction's step budget)")
 
     def replace(self, **changes: Any) -> "PackingSpec":
         """Return a copy with ``changes`` applied."""

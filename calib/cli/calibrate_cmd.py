@@ -139,14 +139,12 @@ def settings_from_args(args):
         from .common import parse_floats
 
         over["box"] = parse_floats(args.box, "--box", (4, 6))
-    pk_file = over.get("packing")
-    if pk_file:
-        from simulators.io import load_packing
+    if over.get("box") is not None and not over.get("packing"):
+        raise UsageError(f"--box {over['box']} gives the walls of an imported --packing; a generated specimen's "
+                         "walls follow from --n and the compaction: drop --box or give --packing")
+    from ..inputs import packing_file_settings
 
-        pk = load_packing(pk_file, box=over.get("box"), stress=over.get("stress"), dim=over.get("dim"))
-        over.setdefault("dim", pk.dim)
-        if over.get("stress") is None and pk.stress > 0:
-            over["stress"] = pk.stress  # a .npz's own confining stress
+    over = packing_file_settings(over, "--stress")
     if args.E_only:
         over.update(nu=None, beta1=1.0, beta2=0.0)
     if case is not None:
@@ -218,6 +216,18 @@ def _target_sd(text: str | None, e_only: bool) -> tuple[float, float] | None:
     return vals[0], (vals[1] if len(vals) > 1 else 0.0)
 
 
+def _check_arguments(args) -> None:
+    """Refuse option values and combinations that no run could use, before anything is read or made."""
+    from ..ensemble import check_workers
+    from ..errors import UsageError
+    from .scan_cmd import given_scan_options
+
+    if args.workers is not None:
+        check_workers(args.workers)
+    if not args.scan and (extra := given_scan_options(args)):
+        raise UsageError(f"{', '.join(extra)} set(s) the uniqueness scan; give --scan too (or drop it)")
+
+
 def run(args) -> int:
     from simulators.registry import get_simulator
 
@@ -228,6 +238,7 @@ def run(args) -> int:
     from ..rundir import RunDirectory
     from ..settings import LEGACY_DEFAULTS, settings_from_dict
 
+    _check_arguments(args)
     if args.resume:
         extra = [f for f in _NOT_WITH_RESUME if getattr(args, f, None) not in (None, False, [])]
         if extra:
@@ -268,9 +279,9 @@ def run(args) -> int:
     settings, _ = check_settings(settings, sim)  # refuse bad input before the run directory exists
     target_sd = _target_sd(getattr(args, "target_sd", None), settings.nu is None)
     if args.scan:
-        from .scan_cmd import ratios_from
+        from .scan_cmd import ratios_from, scan_engine
 
-        scan_ratios = ratios_from(args)
+        scan_ratios, scan_sim = ratios_from(args), scan_engine(args)
         if settings.nu is None:
             raise UsageError("--scan looks for every Ks/Kn that meets the target nu; an E-only calibration has none")
 
@@ -311,7 +322,7 @@ def run(args) -> int:
     if args.scan and result.success:
         from ..uniqueness_run import SCAN_CODES, scan_run_directory
 
-        sr, files = scan_run_directory(rundir.path, engine=args.scan_simulator, ratios=scan_ratios,
+        sr, files = scan_run_directory(rundir.path, engine=scan_sim, ratios=scan_ratios,
                                        workers=args.workers or 1, progress=progress_for(args), rundir=rundir)
         d["warnings"] = [w for w in d["warnings"] if w["code"] not in SCAN_CODES] + sr.warnings
         d["scan"] = {**sr.as_dict(), "files": files}

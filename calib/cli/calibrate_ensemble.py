@@ -28,7 +28,9 @@ def run_ensemble_command(args, settings, seeds, case, out: Path, target_sd=None)
     if getattr(args, "to", None):
         raise UsageError("--to writes one run's contact model; with --seeds export a seed's run "
                          "(stiffcal export DIR/seed-K --to CODE) or the material answer from ensemble.json")
-    workers = int(getattr(args, "workers", None) or 1)
+    from ..ensemble import check_workers
+
+    workers = 1 if getattr(args, "workers", None) is None else check_workers(args.workers)
     bar = progress_for(args)
     try:
         er = run_ensemble(settings, seeds, out, workers=workers, case=case, progress=bar,

@@ -187,13 +187,15 @@ def progress_for(args: argparse.Namespace, position: int = 0) -> Progress:
 
 
 def parse_floats(text: str, name: str, count: tuple[int, ...]) -> list[float]:
-    """Parse ``"a,b,c"`` into floats, requiring one of ``count`` items; error names the option."""
+    """Parse ``"a,b,c"`` into finite floats, requiring one of ``count`` items; errors name the option."""
     from ..errors import UsageError
 
     try:
-        vals = [float(v) for v in text.split(",")]
+        vals = [float(v) for v in str(text).split(",")]
     except ValueError:
         raise UsageError(f"{name} = {text!r} must be comma-separated numbers") from None
     if len(vals) not in count:
         raise UsageError(f"{name} = {text!r} needs {' or '.join(map(str, count))} numbers, got {len(vals)}")
+    if not all(math.isfinite(v) for v in vals):
+        raise UsageError(f"{name} = {text!r}: every number must be finite (no nan or inf)")
     return vals

@@ -23,14 +23,39 @@ def register(sub) -> None:
 
 def add_scan_options(p, prefix: str = "scan-") -> None:
     """``--[scan-]simulator``, ``--[scan-]range``, ``--[scan-]points`` (and ``--workers`` for scan itself)."""
-    p.add_argument(f"--{prefix}simulator", dest="scan_simulator", default="linear", metavar="NAME",
-                   help="engine of the scan (default linear: exact and cheap; any registered one works)")
-    p.add_argument(f"--{prefix}range", dest="scan_range", default="0.01,100", metavar="LO,HI",
-                   help="Ks/Kn range of the scan (default 0.01,100)")
-    p.add_argument(f"--{prefix}points", dest="scan_points", type=int, default=17, metavar="N",
-                   help="ratios, log-spaced (default 17: four per decade)")
+    p.add_argument(f"--{prefix}simulator", dest="scan_simulator", metavar="NAME",
+                   help=f"engine of the scan (default {DEFAULTS['simulator']}: exact and cheap; any registered one works)")
+    p.add_argument(f"--{prefix}range", dest="scan_range", metavar="LO,HI",
+                   help=f"Ks/Kn range of the scan (default {DEFAULTS['range']})")
+    p.add_argument(f"--{prefix}points", dest="scan_points", type=int, metavar="N",
+                   help=f"ratios, log-spaced (default {DEFAULTS['points']}: four per decade)")
+    p.set_defaults(scan_prefix=prefix)
     if not prefix:
         p.add_argument("--workers", type=int, default=1, help="parallel processes (default 1)")
+
+
+#: The scan's defaults (the options are None when not given, so a scan option without --scan is seen).
+DEFAULTS = {"simulator": "linear", "range": "0.01,100", "points": 17}
+
+
+def given_scan_options(args) -> list[str]:
+    """The scan options given on the command line, as typed (``--scan-points`` ...)."""
+    return [f"--{args.scan_prefix}{k}" for k in DEFAULTS if getattr(args, f"scan_{k}", None) is not None]
+
+
+def scan_engine(args) -> str:
+    """The scan's engine, checked to exist (before any work)."""
+    from simulators.errors import UnknownSimulatorError
+    from simulators.registry import get_simulator
+
+    from ..errors import UsageError
+
+    name = args.scan_simulator or DEFAULTS["simulator"]
+    try:
+        get_simulator(name)
+    except UnknownSimulatorError as exc:
+        raise UsageError(f"--{getattr(args, 'scan_prefix', '')}simulator: {exc}") from None
+    return name
 
 
 def ratios_from(args) -> list[float]:
@@ -40,12 +65,15 @@ def ratios_from(args) -> list[float]:
     from ..errors import UsageError
     from .common import parse_floats
 
-    lo, hi = parse_floats(args.scan_range, "--range", (2,))
+    pre = getattr(args, "scan_prefix", "")
+    text = args.scan_range or DEFAULTS["range"]
+    points = DEFAULTS["points"] if args.scan_points is None else args.scan_points
+    lo, hi = parse_floats(text, f"--{pre}range", (2,))
     if not (0 < lo < hi < float("inf")):
-        raise UsageError(f"--range = {args.scan_range!r} must be 0 < LO < HI")
-    if not 3 <= args.scan_points <= 200:
-        raise UsageError(f"--points = {args.scan_points} must be between 3 and 200")
-    return [float(v) for v in np.logspace(np.log10(lo), np.log10(hi), args.scan_points)]
+        raise UsageError(f"--{pre}range = {text!r} must be 0 < LO < HI")
+    if not 3 <= points <= 200:
+        raise UsageError(f"--{pre}points = {points} must be between 3 and 200")
+    return [float(v) for v in np.logspace(np.log10(lo), np.log10(hi), points)]
 
 
 def scan_lines(sr) -> list[str]:
@@ -70,10 +98,12 @@ def scan_lines(sr) -> list[str]:
 def run(args) -> int:
     from ..uniqueness_run import scan_run_directory
 
+    from ..ensemble import check_workers
+
+    ratios, engine, workers = ratios_from(args), scan_engine(args), check_workers(args.workers)
     bar = progress_for(args)
     try:
-        sr, files = scan_run_directory(args.run_dir, engine=args.scan_simulator, ratios=ratios_from(args),
-                                       workers=args.workers, progress=bar)
+        sr, files = scan_run_directory(args.run_dir, engine=engine, ratios=ratios, workers=workers, progress=bar)
     finally:
         bar.close()
     d = {**sr.as_dict(), "files": files}
