@@ -298,3 +298,45 @@ def test_a_read_only_folder_is_refused_in_one_line_before_any_work(readonly, fin
     fill = {"ro": str(readonly), "packing": str(specimen), "run": str(finished)}
     err = _one_line(_stiffcal(*(a.format(**fill) for a in argv), "--quiet" if argv[0] != "export" else "--json"))
     assert "read-only" in err or "permission denied" in err
+
+
+# ------------------------------------------------------------- item 6: every input checked before work
+@pytest.mark.parametrize("argv, words", [
+    (("calibrate", "--workers=-1", "--seeds", "1-2", "-o", "{tmp}/e"), "workers = -1 must be an integer from 1"),
+    (("calibrate", "--workers", "0", "--seeds", "1-2", "-o", "{tmp}/e"), "workers = 0"),
+    (("calibrate", "--seeds", "1-100000", "-o", "{tmp}/e"), "more than 1000 seeds"),
+    (("calibrate", "--E", "1e7", "--nu", "0.2", "--scan-points", "5", "-o", "{tmp}/e"), "--scan-points"),
+    (("calibrate", "--E", "1e7", "--nu", "0.2", "--scan", "--scan-simulator", "nosuch", "-o", "{tmp}/e"),
+     "--scan-simulator"),
+    (("calibrate", "--E", "1e7", "--nu", "0.2", "--scan", "--scan-points", "1", "-o", "{tmp}/e"),
+     "--scan-points = 1"),
+    (("calibrate", "--E", "1e7", "--nu", "0.2", "--box", "0,1,0,1", "-o", "{tmp}/e"), "--box"),
+    (("calibrate", "--E", "1e7", "--nu", "0.2", "--eta-n=-1", "-o", "{tmp}/e"), "eta_n = -1.0 is outside"),
+    (("calibrate", "--packing", "{text}", "--E", "1e6", "--nu", "0.2", "-o", "{tmp}/e"), "needs --stress"),
+    (("calibrate", "--packing", "{text}", "--stress", "1e5", "--box", "0,nan,0,1", "--E", "1e6", "--nu", "0.2",
+      "-o", "{tmp}/e"), "--box = '0,nan,0,1'"),
+    (("pack", "--n", "50", "--max-steps", "0", "-o", "{tmp}/q.npz"), "max_steps = 0"),
+    (("export", "--kn", "1e7", "--ks", "5e6", "--nu", "5", "--to", "lammps"), "nu = 5.0 is outside"),
+    (("test", "--packing", "{packing}", "--kn", "1e7", "--ks", "5e6", "--out-dir", "{packing}"), "existing file"),
+])
+def test_bad_input_is_one_line_before_any_work_and_leaves_nothing(specimen, tmp_path, argv, words):
+    from simulators.io import write_text_packing, load_packing
+
+    text = tmp_path / "p.txt"
+    write_text_packing(load_packing(specimen), text)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    fill = {"tmp": str(tmp_path), "packing": str(specimen), "text": str(text)}
+    assert words in _one_line(_stiffcal(*(a.format(**fill) for a in argv)))
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_a_calibration_on_an_engine_that_cannot_pack_compacts_with_numba(tmp_path):
+    """The linear engine tests but does not compact: the run's specimen is compacted by numba and kept."""
+    run = tmp_path / "r"
+    out = _stiffcal("calibrate", "--simulator", "linear", "--n", "120", "--E", "1e7", "--nu", "0.2", "-o", str(run),
+                    "--json", "--quiet")
+    assert out.returncode in (0, 3), out.stderr
+    from simulators.io import load_packing
+
+    assert load_packing(run / "packing.npz").meta.get("engine") == "numba"
+    assert {r["engine"] for r in _rows(run)} == {"linear"}
