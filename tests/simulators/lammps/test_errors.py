@@ -46,8 +46,9 @@ def test_mpi_launch_failures_say_why(packing2d):
 
 
 def test_a_worker_past_its_timeout_is_stopped(packing2d):
+    # a loading 4000 times the default length: no machine finishes it inside the timeout
     with pytest.raises(LammpsTimeoutError, match="timeout = 0.5 s"):
-        LammpsDEM().run_test(packing2d, "fixed_lateral", TestParams(options={"timeout": 0.5}))
+        LammpsDEM().run_test(packing2d, "fixed_lateral", TestParams(options={"timeout": 0.5, "load_time": 4000.0}))
 
 
 @pytest.mark.parametrize("opts, words", [

@@ -73,7 +73,7 @@ def test_side_by_side_leaves_no_worker_behind(tmp_path):
 
     def slow():
         flag.write_text(str(os.getpid()))
-        time.sleep(60)
+        time.sleep(3600)
 
     def failing():
         while not flag.exists():
@@ -83,7 +83,7 @@ def test_side_by_side_leaves_no_worker_behind(tmp_path):
     t = time.perf_counter()
     with pytest.raises(RuntimeError, match="this process failed"):
         forked.run_side_by_side([failing, slow], workers=2)
-    assert time.perf_counter() - t < 30
+    assert time.perf_counter() - t < 1800  # not waited for: the slow worker would take an hour
     with pytest.raises(ProcessLookupError):  # killed and reaped
         os.kill(int(flag.read_text()), 0)
 
