@@ -340,3 +340,23 @@ def test_a_calibration_on_an_engine_that_cannot_pack_compacts_with_numba(tmp_pat
 
     assert load_packing(run / "packing.npz").meta.get("engine") == "numba"
     assert {r["engine"] for r in _rows(run)} == {"linear"}
+
+
+# ---------------------------------------------------------------- item 10: one line on stderr, the right name
+def test_a_target_warning_is_not_printed_before_a_refusal(tmp_path):
+    """paper-1's target (E = 10 x the confining stress) warns when the run starts; refused before, only the error."""
+    from calib.diagnostics import target_warnings
+    from calib.calibrate import make_target
+    from calib.settings import from_preset
+
+    s = from_preset("paper-1")
+    assert target_warnings(make_target(s), s.stress)  # the case warns once it runs ...
+    run = tmp_path / "r"
+    run.mkdir()
+    lock = RunLock(run)
+    lock.acquire()
+    try:  # ... but this run is refused first: the one line is the refusal
+        err = _one_line(_stiffcal("calibrate", "--case", "paper-1", "-o", str(run), "--quiet"))
+    finally:
+        lock.release()
+    assert "in use by process" in err and "confining stress" not in err
