@@ -41,12 +41,6 @@ def model_from_run(run_dir: str | os.PathLike) -> ContactModel:
     res = _read_json(res_file)
     if not isinstance(res, dict):
         raise RunDirectoryError(f"{res_file!r} holds {type(res).__name__}, not a calibration result")
-    from .rundir import RunDirectory
-    from .settings import LEGACY_DEFAULTS, settings_from_dict
-
-    cfg = RunDirectory(d).read_config()
-    stored = cfg["settings"] if "version" in cfg else {**LEGACY_DEFAULTS, **cfg["settings"]}
-    st = settings_from_dict(stored, cfg_file)
     if not res.get("success"):
         raise RunDirectoryError(f"the run in {d!r} did not converge (status {res.get('status')}: "
                                 f"{res.get('message', 'no message')}); its best point is no calibration: "
@@ -55,6 +49,12 @@ def model_from_run(run_dir: str | os.PathLike) -> ContactModel:
         kn, ks = float(res["x"]["kn"]), float(res["x"]["ks"])
     except (KeyError, TypeError, ValueError):
         raise RunDirectoryError(f"{res_file!r} has no x.kn and x.ks") from None
+    from .rundir import RunDirectory
+    from .settings import LEGACY_DEFAULTS, settings_from_dict
+
+    cfg = RunDirectory(d).read_config()
+    stored = cfg["settings"] if "version" in cfg else {**LEGACY_DEFAULTS, **cfg["settings"]}
+    st = settings_from_dict(stored, cfg_file)  # every setting the model states, none guessed
     dim = st.dim
     info = _packing_info(d, st.packing, st.stress)
     if info.get("radius") is None and st.radius:

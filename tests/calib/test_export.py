@@ -154,9 +154,10 @@ def test_bad_models_name_the_field():
 def _run_dir(tmp_path, success=True, packing2d=None):
     d = tmp_path / "run"
     d.mkdir()
-    (d / "config.json").write_text(json.dumps({"settings": {"dim": 2, "E": 1e7, "nu": 0.2, "convention": "paper",
-                                                             "friction": 0.8, "damping": 0.6, "packing": None,
-                                                             "radius": 0.1, "stress": 1e6}}))
+    from calib.settings import Settings
+
+    settings = Settings(dim=2, E=1e7, nu=0.2, convention="paper", friction=0.8, damping=0.6, radius=0.1, stress=1e6)
+    (d / "config.json").write_text(json.dumps({"version": 3, "settings": settings.as_dict()}))
     (d / "result.json").write_text(json.dumps({"x": {"kn": KN, "ks": KS}, "success": success, "status": 0 if success
                                                else 1, "message": "budget exhausted", "convention": "paper"}))
     if packing2d is not None:

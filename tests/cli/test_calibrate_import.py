@@ -52,7 +52,7 @@ def test_a_packing_without_walls_and_without_box_is_one_line_and_nothing_written
     spec = tmp_path / "bare.txt"
     write_text_packing(packing2d, spec)
     spec.write_text("\n".join(line for line in spec.read_text().splitlines() if not line.startswith("#")) + "\n")
-    out = _stiffcal("calibrate", "--simulator", "linear", "--packing", str(spec), "--E", "2e7", "--nu", "0.15",
-                    "-o", str(tmp_path / "r"), "--quiet")
+    out = _stiffcal("calibrate", "--simulator", "linear", "--packing", str(spec), "--stress", "1e6", "--E", "2e7",
+                    "--nu", "0.15", "-o", str(tmp_path / "r"), "--quiet")
     assert out.returncode == 2 and out.stderr.count("\n") == 1 and "box" in out.stderr, out.stderr
     assert not (tmp_path / "r").exists()

@@ -43,7 +43,9 @@ def test_import_calibrate_export_lammps_and_json(tmp_path, packing2d):
 def _fake_run(tmp_path, success):
     d = tmp_path / "run"
     d.mkdir()
-    (d / "config.json").write_text(json.dumps({"settings": {"dim": 3, "E": 1e8, "nu": 0.25}}))
+    from calib.settings import Settings
+
+    (d / "config.json").write_text(json.dumps({"version": 3, "settings": Settings(dim=3, E=1e8, nu=0.25).as_dict()}))
     if success is not None:
         (d / "result.json").write_text(json.dumps({"x": {"kn": 1e7, "ks": 2e6}, "success": success, "status": 1,
                                                    "message": "evaluation budget exhausted"}))

@@ -94,4 +94,4 @@ def test_calibrate_scan_and_the_scan_command(tmp_path, packing2d):
     bad = _stiffcal("scan", str(out), "--range", "5,1")
     assert bad.returncode == 2 and "--range" in bad.stderr
     nodir = _stiffcal("scan", str(tmp_path / "nothing"))
-    assert nodir.returncode == 2 and "config.json" in nodir.stderr
+    assert nodir.returncode == 2 and "does not exist" in nodir.stderr
