@@ -85,6 +85,8 @@ def sliding_contacts(contacts: ContactList, friction: float, rtol: float = 1e-6)
         Relative slack below the cap still counted as sliding (the engines clamp to the cap).
     """
     fn = np.asarray(contacts.normal_force, float)
+    if fn.size == 0:  # a specimen that lost every contact: nothing slides
+        return 0
     ft = np.linalg.norm(np.asarray(contacts.shear_force, float).reshape(len(fn), -1), axis=1)
     on = fn > 0
     return int(np.count_nonzero(ft[on] >= (1.0 - rtol) * friction * fn[on]))

@@ -77,3 +77,19 @@ def test_numba_low_friction_slides_and_does_not_return(packing2d):
     clean = measure_elastic(nb, packing2d, TestParams(kn=1e8, ks=5e7, friction=1.0, strain=1e-4, unload=True))
     assert clean.constant.returned and clean.fixed.returned
     assert elastic_warnings(clean, friction=1.0, kn=1e8) == []
+
+
+def test_a_specimen_without_contacts_has_none_sliding():
+    """A packing that fell apart (no contact left) counts 0 sliding contacts, in 2D and 3D."""
+    import numpy as np
+
+    from simulators.contacts import ContactList
+    from simulators.diagnostics import sliding_contacts
+
+    for dim in (2, 3):
+        empty = ContactList(i=np.zeros(0, np.int64), j=np.zeros(0, np.int64), branch=np.zeros((0, dim)),
+                            normal_force=np.zeros(0), shear_force=np.zeros((0, dim)))
+        assert sliding_contacts(empty, 0.5) == 0
+    one = ContactList(i=np.array([0]), j=np.array([1]), branch=np.array([[1.0, 0.0]]), normal_force=np.array([2.0]),
+                      shear_force=np.array([[0.0, 1.0]]))
+    assert sliding_contacts(one, 0.5) == 1 and sliding_contacts(one, 0.6) == 0  # |Fs| = 1 against mu Fn
