@@ -1,7 +1,8 @@
 """Calibration settings: one frozen dataclass, built-in presets and ``--config run.toml`` files.
 
 Presets ``paper-1`` ... ``paper-4`` are the four cases of Section 4.4 of Qu et al. (2019) with
-the paper's alpha, eta and beta; ``default`` is a small 2D case that runs in a few minutes.
+the paper's alpha, eta and beta; ``default`` is a small 2D case that runs in well under a minute
+(E = 30 MPa, nu = 0.2 at 1 MPa: no warning, one numba evaluation).
 """
 
 from __future__ import annotations
@@ -127,12 +128,18 @@ _PAPER_COMMON = dict(method="paper", mode="recompact", convention="paper", guess
                      estimate="parameter", initial_friction=0.1, stress=1e6, E=1e7, max_evals=12)
 
 PRESETS: dict[str, dict] = {
-    # A small 2D case at the paper's settings (1 MPa, E = 10 MPa); like the paper it starts from
-    # the intrinsic-convention guess (Ks/Kn = 1/3 at nu = 0.2), which is closer to the DEM answer
-    # than the paper-convention one. (At 100 kPa the same target is out of reach: stiffer contacts
-    # open at fixed stress, and E* stops growing with Kn near jamming.)
-    "default": dict(dim=2, n=600, radius=0.1, E=1e7, nu=0.2, method="scaled", mode="retest",
-                    estimate="packing", guess_convention="intrinsic"),
+    # A small 2D case a DEM engineer would call sound: E = 30 MPa at 1 MPa confinement (30 times,
+    # inside the 20-1e5 that calib.diagnostics.target_warnings checks; overlaps about 5% of the
+    # radius, porosity 0.075 as compacted and 0.085 tested) on a packing compacted without friction (the densest
+    # random one, coordination about 5.3, so the network holds when the test stiffens the contacts).
+    # It starts from the intrinsic-convention guess (Ks/Kn = 1/3 at nu = 0.2) and converges after
+    # one numba evaluation (two-stage). Stiffer targets on this packing are fragile (measured, seed
+    # 1): at 40-100 times the stress the test's Kn is 1.4-2 times the guess at which the packing
+    # was compacted, weak contacts open, the linear surrogate finds no nearby equilibrium and the
+    # run falls back to 4-10 numba evaluations. The paper's cases (paper-1 ... paper-4) keep their
+    # printed E = 10 MPa at 1 MPa (10 times: warned of, porosity near 0 or below).
+    "default": dict(dim=2, n=600, radius=0.1, E=3e7, nu=0.2, initial_friction=0.0, method="scaled",
+                    mode="retest", estimate="packing", guess_convention="intrinsic"),
     # Case 1: 1833 monodisperse discs r = 0.1 m, E and nu, Table 3.
     "paper-1": dict(_PAPER_COMMON, dim=2, n=1833, radius=0.1, nu=0.2, beta1=0.5, beta2=0.5,
                     alpha_n=0.22, alpha_s=0.22, eta_n=1e-3, eta_s=1e-3,

@@ -43,3 +43,23 @@ def test_config_file_and_errors(tmp_path):
         Settings(method="newton")
     with pytest.raises(CalibError, match="case = 'paper-9'"):
         from_preset("paper-9")
+
+
+def test_default_case_is_sound_before_it_runs():
+    """The built-in default warns of nothing: its target E is well above the confining stress, its
+    compacted packing has a positive porosity and its first guess is not clipped."""
+    from calib.calibrate import prepare
+    from calib.diagnostics import STIFFNESS_RATIO_RANGE, guess_warnings, target_warnings
+    from simulators.contacts import packing_stats
+    from simulators.registry import get_simulator
+
+    s = from_preset("default")
+    t = make_target(s)
+    assert target_warnings(t, s.stress) == []
+    assert s.E / s.stress >= 1.5 * STIFFNESS_RATIO_RANGE[0]  # not at the edge of the range
+    prep = prepare(s, get_simulator("numba"), None, None)
+    st = packing_stats(prep.packing)
+    assert 0.0 < st.porosity < 0.2  # a granular specimen, not over-densified by overlaps
+    assert "negative when the overlaps are large" not in prep.guess["estimate"]
+    assert guess_warnings(prep.guess, t) == []
+    assert 2 * st.n_contacts / prep.packing.n > 4.0  # jammed well above isostatic (3 to 4 in 2D)
