@@ -240,8 +240,11 @@ def run_calibration(s: Settings, sim: Simulator, rundir: RunDirectory | None = N
         if on_evaluation and ev.engine == sim.name:
             on_evaluation(ev, res, cached)
 
-    ev = DemEvaluator(simulator=sim, target=prep.target, mode=s.mode, test=prep.test, packing=prep.packing,
-                      spec=prep.spec, progress=progress, cache=cache(sim.name), on_result=record)
+    # every judged evaluation also unloads (Fig. 5: the check that the answer is elastic at the tested
+    # strain, ``not_returned``); the loading branch, hence E*, nu*, is the same bit for bit
+    ev = DemEvaluator(simulator=sim, target=prep.target, mode=s.mode, test=prep.test.replace(unload=True),
+                      packing=prep.packing, spec=prep.spec, progress=progress, cache=cache(sim.name),
+                      on_result=record)
     k0 = (prep.guess["kn"], prep.guess["ks"])
     sev = None
     try:
@@ -269,7 +272,7 @@ def run_calibration(s: Settings, sim: Simulator, rundir: RunDirectory | None = N
     res = replace(res, mode=s.mode, initial=prep.guess)
     if probe and res.history and res.status is not Status.INTERRUPTED:
         on = sev if sev is not None else ev
-        pev = DemEvaluator(simulator=on.simulator, target=prep.target, mode=s.mode, test=on.test,
+        pev = DemEvaluator(simulator=on.simulator, target=prep.target, mode=s.mode, test=on.test.replace(unload=False),
                            packing=prep.packing, spec=prep.spec, progress=progress)
         res = replace(res, jacobian=probe_jacobian(pev, res.x, prep.target, engine=on.simulator.name))
     flags = calibration_warnings(res, ev.last, target=prep.target, friction=s.friction, stress=s.stress)

@@ -1,9 +1,11 @@
 """The curves of both small-strain tests: one CSV and one figure for ``test`` and ``calibrate``.
 
 ``stiffcal test --out-dir DIR`` writes ``DIR/curves.csv`` and ``DIR/curves.png``; a calibration
-writes ``curves.csv`` and ``stress_strain.png`` of its last evaluation. Both call
+writes ``curves.csv`` and ``stress_strain.png`` of its last judged evaluation (every judged
+evaluation unloads too, :func:`calib.calibrate.run_calibration`). Both call
 :func:`write_curves_csv` and :func:`plot_stress_strain`, so the columns, digits, branches and
-units are the same.
+units are the same. The title names E and nu, the engine and the packing, and the boundary
+(:func:`boundary_text`: rigid walls, how the axial and lateral walls are driven).
 
 What is shown (Fig. 5 of Qu et al. 2019, plus where nu comes from)
 -------------------------------------------------------------------
@@ -105,15 +107,42 @@ def _scale(values: np.ndarray, unit: str, prefixes: dict[int, str] | None = None
 
 
 
-def plot_stress_strain(result, path: str | os.PathLike, title: str = "") -> Path:
+def boundary_text(result) -> str:
+    """How the walls of each test of ``result`` were driven, from the tests' declarations
+    (:data:`simulators.labtests.LAB_TESTS`): one line for the figure's title.
+
+    Parameters
+    ----------
+    result : ElasticResult
+        Its tests' ``lateral_stress[0]`` (Pa) is quoted as the confining stress.
+    """
+    from simulators.labtests import LAB_TESTS
+
+    parts = []
+    for t in tests_of(result):
+        lab = LAB_TESTS.get(t.test)
+        if lab is not None:
+            held = (f"servo-held at {float(t.lateral_stress[0]) / 1e6:.4g} MPa" if lab.lateral == "stress"
+                    else "fixed")
+            parts.append(f"{held} ({TEST_LABELS.get(t.test, t.test)})")
+    unload = any(t.n_loading < len(t.axial_strain) for t in tests_of(result))
+    return ("boundary: rigid walls, axial strain-controlled, " + ("loaded then unloaded" if unload else
+            "loaded only (no unloading)") + "; lateral " + " or ".join(parts))
+
+
+def plot_stress_strain(result, path: str | os.PathLike, title: str = "", caption: str = "") -> Path:
     """The stress-strain figure of both tests of ``result`` as a PNG (atomically); return the path.
+
+    The title names the engine and the boundary (:func:`boundary_text`) under E and nu.
 
     Parameters
     ----------
     result : ElasticResult
     path : str or path-like
     title : str
-        Replaces the default title (E, nu, convention, engine, packing size).
+        Replaces the default first line (E, nu, convention).
+    caption : str
+        A line above it (a calibration says which evaluation this is).
     """
     plt = pyplot()
     tests = tests_of(result)
@@ -122,7 +151,7 @@ def plot_stress_strain(result, path: str | os.PathLike, title: str = "") -> Path
     fx, xlab = _scale(eps_all, "")
     fy, ylab = _scale(dsig_all, "Pa", {0: "", 3: "k", 6: "M", 9: "G"})
     per = ", per unit thickness" if result.dim == 2 else ""
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4.2), gridspec_kw={"width_ratios": [1.25, 1]})
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4.6), gridspec_kw={"width_ratios": [1.25, 1]})
     for t, c in zip(tests, ("C0", "C1")):
         eps, sig = np.asarray(t.axial_strain, float), np.asarray(t.axial_stress, float)
         nl = t.n_loading
@@ -159,7 +188,8 @@ def plot_stress_strain(result, path: str | os.PathLike, title: str = "") -> Path
     head = title or (f"E = {result.E:.4g} Pa, $\\nu$ = {result.nu:.4f} (Eq. 27), "
                      f"$\\nu_{{direct}}$ = {result.nu_direct:.4f}{conv}")
     sub = (f"{c.engine} engine, {result.dim}D, {st.n_particles} particles, porosity {st.porosity:.4f}, "
-           f"coordination {st.coordination:.2f}, confining stress {float(c.lateral_stress[0]) / 1e6:.4g} MPa")
-    fig.suptitle(f"{head}\n{sub}", fontsize=9.5)
-    fig.tight_layout()
+           f"coordination {st.coordination:.2f}")
+    lines = ([caption] if caption else []) + [head, sub, boundary_text(result)]
+    fig.suptitle("\n".join(lines), fontsize=9.5)
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.012 * len(lines)))
     return save_figure(fig, path)

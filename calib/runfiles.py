@@ -52,6 +52,26 @@ def write_run_files(rundir: RunDirectory, result: CalibrationResult, last, setti
                          tol=settings.tol, title=f"{case or 'calibrate'}: {result.method}/{result.mode}")
     if last is not None:
         if figures:
-            plot_stress_strain(last, rundir.path / "stress_strain.png")
+            plot_stress_strain(last, rundir.path / "stress_strain.png",
+                               caption=f"{case or 'calibrate'}: {curves_caption(result, last)}")
         write_curves_csv(last, rundir.path / "curves.csv")
     return d
+
+
+def curves_caption(result: CalibrationResult, last) -> str:
+    """Which evaluation ``last`` (the tests drawn in ``stress_strain.png``) is: its engine, number and
+    stiffnesses, and whether it is the answer.
+
+    Parameters
+    ----------
+    result : CalibrationResult
+    last : ElasticResult
+        Matched to its row of ``result.history`` by its E* and nu* (the same doubles).
+    """
+    engine = last.constant.engine
+    row = next((h for h in reversed(result.history) if h.E == last.E and h.nu == last.nu), None)
+    if row is None:
+        return f"the last {engine} evaluation run"
+    answer = (row.kn, row.ks) == (result.x["kn"], result.x["ks"])
+    return (f"{engine} evaluation {row.index}" + (" (the answer)" if answer else " (the last run; not the answer)")
+            + f", Kn = {row.kn:.6g} N/m, Ks = {row.ks:.6g} N/m")

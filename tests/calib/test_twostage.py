@@ -93,3 +93,33 @@ def test_fallback_is_taken_and_said_when_the_surrogate_cannot_serve(case, tmp_pa
     assert res.warnings[0]["code"] == "surrogate_fallback"
     assert "continuing with the scaled method" in caplog.text
     assert res.success and all(h.engine == "numba" for h in res.history)
+
+
+def test_judged_evaluations_unload_and_the_run_keeps_both_branches(case, tmp_path):
+    """Every numba (judge) evaluation runs the unloading branch too (the check that the answer is
+    elastic at the tested strain): the run's curves.csv has load and unload rows of both tests, and
+    the loading branch, hence E*, nu*, is the same bit for bit as a test without unloading."""
+    from calib.curves import read_curves_csv
+    from calib.runfiles import curves_caption, write_run_files
+
+    dim, f, truth = case
+    s = _settings(dim, f, truth)
+    sim = get_simulator("numba")
+    rd = RunDirectory(tmp_path / "run")
+    res, last = run_calibration(s, sim, rd)
+    assert res.success and last is not None
+    assert all(t.slope_unload is not None for t in (last.constant, last.fixed))
+    write_run_files(rd, res, last, s, "t")
+    rows = read_curves_csv(rd.path / "curves.csv")
+    assert {(r["test"], r["branch"]) for r in rows} == {(t, b) for t in ("constant_stress", "fixed_lateral")
+                                                         for b in ("load", "unload")}
+    # the unloading branch goes back from the test's strain to the start (within a sample, strain / 60)
+    for t in ("constant_stress", "fixed_lateral"):
+        eps = [r["axial_strain"] for r in rows if r["test"] == t]
+        assert max(eps) == pytest.approx(s.strain, rel=0.05) and abs(eps[-1]) < 0.03 * s.strain
+    from simulators.io import load_packing
+
+    loaded_only = measure_elastic(sim, load_packing(f), TestParams(kn=res.x["kn"], ks=res.x["ks"], stress=STRESS),
+                                  s.convention if dim == 2 else "3d")
+    assert (res.history[-1].E, res.history[-1].nu) == (loaded_only.E, loaded_only.nu)
+    assert curves_caption(res, last).startswith(f"numba evaluation {res.history[-1].index} (the answer)")
