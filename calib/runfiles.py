@@ -1,8 +1,9 @@
 """The files a finished calibration leaves in its run directory, written in one place.
 
 ``result.json`` (the result's :meth:`~calib.result.CalibrationResult.as_dict` plus the run
-directory, simulator and convention), ``convergence.png`` (Fig. 13), and, when the last
-evaluation ran in this process, ``stress_strain.png`` and ``curves.csv``. ``stiffcal
+directory, simulator and convention), ``convergence.png`` (Fig. 13, every row of the history:
+both stages of a two-stage run), and, when the last judged evaluation ran in this process,
+``stress_strain.png`` and ``curves.csv`` (loading and unloading). ``stiffcal
 calibrate``, each seed of an ensemble (:mod:`calib.ensemble`) and :func:`calib.api.calibrate`
 write them through :func:`write_run_files`; nothing is written after an interruption.
 """
@@ -48,8 +49,13 @@ def write_run_files(rundir: RunDirectory, result: CalibrationResult, last, setti
     d = result_record(result, settings, rundir)
     rundir.write_result(d)
     if result.history and figures:
-        plot_convergence(result.history, rundir.path / "convergence.png", target=make_target(settings),
-                         tol=settings.tol, title=f"{case or 'calibrate'}: {result.method}/{result.mode}")
+        rows = rundir.read_history() or list(result.history)  # both engines' rows, in the order run
+        two = result.surrogate.get("evaluations")
+        plot_convergence(rows, rundir.path / "convergence.png", target=make_target(settings), tol=settings.tol,
+                         judge=settings.simulator,
+                         title=f"{case or 'calibrate'}: {result.method}/{result.mode}"
+                               + (f", two-stage: {result.nfev} {settings.simulator} evaluation(s) judged, "
+                                  f"{two} of the surrogate searched" if two else ""))
     if last is not None:
         if figures:
             plot_stress_strain(last, rundir.path / "stress_strain.png",

@@ -70,3 +70,58 @@ def test_convergence_band_and_figure(tmp_path):
     png = plots.plot_convergence(hist, tmp_path / "convergence.png", "default: scaled/retest",
                                  target=Target(E=1e7, nu=0.2), tol=1e-4)
     assert png.read_bytes()[:4] == b"\x89PNG" and [p.name for p in tmp_path.iterdir()] == ["convergence.png"]
+
+
+def _ev(k, engine, E_ratio, L):
+    return Evaluation(index=k, kn=1e7 * E_ratio, ks=3e6, E=1e7 * E_ratio, nu=0.2, nu_direct=0.2,
+                      E_error=E_ratio - 1, nu_error=0.0, error=L, engine=engine)
+
+
+def _two_stage_history():
+    """A two-stage run's history.csv, in the order run: 4 surrogate steps, a judge evaluation, 3 more
+    surrogate steps (the corrected stage), the judge again."""
+    sur = [_ev(k, "linear", r, (r - 1) ** 2 / 2) for k, r in enumerate((0.8, 0.95, 0.99, 1.0))]
+    sur2 = [_ev(4 + k, "linear", r, (r - 1) ** 2 / 2) for k, r in enumerate((1.02, 1.025, 1.026))]
+    return sur + [_ev(0, "numba", 0.97, 4.5e-4)] + sur2 + [_ev(1, "numba", 1.001, 5e-7)]
+
+
+def _integer_ticks(ax):
+    lo, hi = ax.get_xlim()
+    ticks = [t for t in ax.get_xticks() if lo <= t <= hi]
+    return ticks, all(float(t).is_integer() for t in ticks)
+
+
+def test_convergence_series_holds_both_stages_in_the_order_run():
+    stages = plots.convergence_series(_two_stage_history(), judge="numba")
+    assert [(s.engine, s.judge) for s in stages] == [("numba", True), ("linear", False)]
+    assert stages[0].step == (4, 8) and stages[0].index == (0, 1)
+    assert stages[1].step == (0, 1, 2, 3, 5, 6, 7) and stages[1].index == (0, 1, 2, 3, 4, 5, 6)
+    assert stages[0].E_ratio == pytest.approx((0.97, 1.001))
+    # without a judge named, the last row's engine judges; a direct run is one stage
+    assert plots.convergence_series(_two_stage_history())[0].engine == "numba"
+    direct = plots.convergence_series([_ev(k, "numba", 0.9 + 0.05 * k, 1e-3) for k in range(3)])
+    assert len(direct) == 1 and direct[0].step == (0, 1, 2)
+
+
+def test_convergence_figure_draws_both_stages_on_integer_ticks():
+    from calib.problem import Target
+
+    fig = plots.convergence_figure(_two_stage_history(), target=Target(E=1e7, nu=0.2), tol=1e-4, judge="numba")
+    fig.canvas.draw()
+    for ax in fig.axes:
+        xs = sorted({float(x) for line in ax.get_lines() for x in line.get_xdata()
+                     if len(line.get_xdata()) > 0 and line.get_linestyle() in ("-", ":")})
+        assert {0.0, 4.0, 8.0} <= set(xs) and set(range(9)) <= set(xs)  # every step of both engines
+        labels = " ".join(t.get_text() for t in ax.get_legend().get_texts())
+        assert "numba (judge)" in labels and "linear (surrogate)" in labels
+        ticks, ok = _integer_ticks(ax)
+        assert ok and len(ticks) >= 2, ticks
+    plots.pyplot().close(fig)
+    # one evaluation (a two-stage run that converged at once, drawn without its surrogate): the axis
+    # used to be ticked -0.045 ... 0.045
+    one = plots.convergence_figure([_ev(0, "numba", 1.0, 1e-6)], tol=1e-4)
+    one.canvas.draw()
+    for ax in one.axes:
+        ticks, ok = _integer_ticks(ax)
+        assert ok and ticks == [0.0], ticks
+    plots.pyplot().close(one)
