@@ -89,10 +89,13 @@ def register(sub) -> None:
                    help="standard deviations of the target E (Pa) and nu (e.g. a lab's error bars): print the "
                         "95%% intervals of Kn and Ks they imply through the sensitivities (first order); "
                         "one number with --E-only")
-    o.add_argument("--sensitivity", choices=("method", "probe"), default="method",
-                   help="Jacobian behind dKn/dE, dKn/dnu, dKs/dE, dKs/dnu: 'method' (default) the method's own, "
-                        "no extra evaluation; 'probe' central differences at the answer (4 extra evaluations "
-                        "of the surrogate in a two-stage run, else of --simulator; docs/uncertainty.md)")
+    o.add_argument("--sensitivity", choices=("method", "probe"),
+                   help="print dKn/dE, dKn/dnu, dKs/dE, dKs/dnu (always in --json) from: 'method' (the default "
+                        "Jacobian) the method's own, no extra evaluation; 'probe' central differences at the answer "
+                        "(4 extra evaluations of the surrogate in a two-stage run, else of --simulator; "
+                        "docs/uncertainty.md)")
+    o.add_argument("--verbose", dest="details", action="store_true",
+                   help="also print every surrogate evaluation of a two-stage run and the sensitivities")
     o.add_argument("--scan", action="store_true",
                    help="after calibrating, scan nu* over Ks/Kn at E* = E for every branch that meets the target "
                         "(as 'stiffcal scan DIR'; writes DIR/scan.json, scan.png and warns when there are several)")
@@ -207,7 +210,7 @@ def _target_sd(text: str | None, e_only: bool) -> tuple[float, float] | None:
 def run(args) -> int:
     from simulators.registry import get_simulator
 
-    from ..calibrate import check_settings, make_target, run_calibration
+    from ..calibrate import check_settings, run_calibration
     from ..errors import UsageError
     from ..result import Status
     from ..runfiles import result_record, write_run_files
@@ -301,34 +304,88 @@ def run(args) -> int:
                                        workers=args.workers or 1, progress=progress_for(args))
         d["warnings"] = [w for w in d["warnings"] if w["code"] not in SCAN_CODES] + sr.warnings
         d["scan"] = {**sr.as_dict(), "files": files}
-    from ..sensitivity import interval_lines, propagate, sensitivity_lines
+    from ..sensitivity import propagate
 
     sens = result.sensitivity
     if target_sd is not None and sens.get("available"):
         d["target_intervals"] = propagate(sens, *target_sd)
 
     def text() -> str:
-        conv = make_target(settings).convention
-        lines = [f"{'eval':>4} {'Kn':>14} {'Ks':>14} {'E*':>14} {'nu*':>8} {'E err':>8} {'nu err':>8} {'L':>10}"]
-        for h in result.history:
-            lines.append(f"{h.index:>4} {h.kn:>14.8g} {h.ks:>14.8g} {h.E:>14.8g} {h.nu:>8.4f} "
-                         f"{h.E_error:>8.4f} {h.nu_error:>8.4f} {h.error:>10.3e}")
-        lines.append(result.message if result.success else f"NOT converged: {result.message}")
-        lines.append(f"Kn = {result.x['kn']:.8g} N/m, Ks = {result.x['ks']:.8g} N/m "
-                     f"(Ks/Kn = {result.x['ks'] / result.x['kn']:.4f}); E, nu in the {conv!r} convention; "
-                     f"{result.nfev} evaluations ({result.method}, {result.mode})")
-        lines.append(f"first guess: Kn0 = {result.initial['kn']:.8g}, Ks0 = {result.initial['ks']:.8g} from "
-                     f"{result.initial['estimate']} ({result.initial['convention']} convention)")
-        if result.initial.get("note"):
-            lines.append("note: " + result.initial["note"])
-        lines += [f"warning ({w['code']}): {w['message']}" for w in d["warnings"]]
-        lines += sensitivity_lines(sens)
-        if d.get("target_intervals"):
-            lines += interval_lines(d["target_intervals"])
-        if d.get("files"):
-            lines.append("contact model written: " + ", ".join(d["files"]["contact_model"]))
-        lines.append(f"run directory: {rundir.path}")
-        return "\n".join(lines)
+        verbose = bool(getattr(args, "details", False) or getattr(args, "verbose", 0))
+        return report_text(result, d, settings, rundir, verbose=verbose,
+                           sensitivity=verbose or args.sensitivity is not None or target_sd is not None)
 
     emit(args, d, text)
     return 0 if result.success else 3
+
+
+_HEAD = (f"{'eval':>4} {'engine':<8} {'Kn':>14} {'Ks':>14} {'E*':>14} {'nu*':>8} {'E err':>8} {'nu err':>8} "
+         f"{'L':>10}")
+
+
+def _row(h, engine: str) -> str:
+    """One evaluation as a line of the table under :data:`_HEAD`."""
+    return (f"{h.index:>4} {engine:<8} {h.kn:>14.8g} {h.ks:>14.8g} {h.E:>14.8g} {h.nu:>8.4f} "
+            f"{h.E_error:>8.4f} {h.nu_error:>8.4f} {h.error:>10.3e}")
+
+
+def _stage_row(stage: dict, engine: str) -> str:
+    """A two-stage run's surrogate stage as one line: where its search ended (errors against the
+    stage's own, corrected target, so none are shown)."""
+    return (f"{'-':>4} {engine:<8} {stage['kn']:>14.8g} {stage['ks']:>14.8g} {stage['surrogate_E']:>14.8g} "
+            + (f"{stage['surrogate_nu']:>8.4f}" if stage.get("surrogate_nu") is not None else f"{'':>8}")
+            + f"  searched: {stage['surrogate_evaluations']} steps")
+
+
+def report_text(result, record: dict, settings, rundir, *, verbose: bool = False, sensitivity: bool = False) -> str:
+    """The text ``stiffcal calibrate`` prints: the evaluations (each with its engine), the outcome,
+    the answer, the first guess, the warnings and the run directory; ``sensitivity`` adds the
+    sensitivities (and the ``--target-sd`` intervals if ``record`` has them), ``verbose`` also every
+    surrogate evaluation of a two-stage run instead of one line per stage.
+
+    Parameters
+    ----------
+    result : CalibrationResult
+    record : dict
+        The result record (:func:`calib.runfiles.write_run_files`): ``warnings``, and
+        ``target_intervals``, ``files`` when made.
+    settings : Settings
+    rundir : RunDirectory
+        Its history holds the surrogate's rows (``verbose``).
+    """
+    from ..calibrate import make_target
+    from ..sensitivity import interval_lines, sensitivity_lines
+
+    judge = settings.simulator
+    sur = result.surrogate or {}
+    stages = sur.get("stages", [])
+    sur_engine = next((h.engine for h in (rundir.read_history() if stages or verbose else [])
+                       if h.engine and h.engine != judge), "surrogate")
+    lines = [_HEAD]
+    if verbose:
+        lines += [_row(h, h.engine or judge) for h in rundir.read_history()] or \
+            [_row(h, h.engine or judge) for h in result.history]
+    else:
+        for k, h in enumerate(result.history):
+            if k < len(stages):
+                lines.append(_stage_row(stages[k], sur_engine))
+            lines.append(_row(h, h.engine or judge))
+    lines.append(result.message if result.success else f"NOT converged: {result.message}")
+    t = make_target(settings)
+    what = f"E = {t.E:.6g} Pa" + (f", nu = {t.nu:.6g}" if t.nu is not None else " (E only)")
+    lines.append(f"answer: Kn = {result.x['kn']:.8g} N/m, Ks = {result.x['ks']:.8g} N/m "
+                 f"(Ks/Kn = {result.x['ks'] / result.x['kn']:.4f}) for {what} ({t.convention!r} convention); "
+                 f"{result.nfev} {judge} evaluation(s), {result.method} method, {result.mode} mode")
+    lines.append(f"first guess: Kn0 = {result.initial['kn']:.8g}, Ks0 = {result.initial['ks']:.8g} from "
+                 f"{result.initial['estimate']} ({result.initial['convention']} convention)")
+    if result.initial.get("note"):
+        lines.append("note: " + result.initial["note"])
+    lines += [f"warning ({w['code']}): {w['message']}" for w in record["warnings"]]
+    if sensitivity:
+        lines += sensitivity_lines(result.sensitivity)
+        if record.get("target_intervals"):
+            lines += interval_lines(record["target_intervals"])
+    if record.get("files"):
+        lines.append("contact model written: " + ", ".join(record["files"]["contact_model"]))
+    lines.append(f"run directory: {rundir.path}")
+    return "\n".join(lines)

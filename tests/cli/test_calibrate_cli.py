@@ -55,3 +55,34 @@ def test_refused_targets_are_one_line_exit_2(args, words, tmp_path):
     assert out.returncode == 2, (out.stdout, out.stderr)
     assert out.stderr.count("\n") == 1 and words in out.stderr and "Traceback" not in out.stderr
     assert not (tmp_path / "x").exists()  # refused before any work or file
+
+
+def test_default_case_runs_clean_and_prints_a_short_report(tmp_path):
+    """`stiffcal calibrate` (the README's first command): no warning, at most about 12 lines, the
+    engine of every evaluation; the sensitivities only when asked (--verbose, --sensitivity)."""
+    out_dir = tmp_path / "default"
+    r = _stiffcal("calibrate", "-o", str(out_dir), "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert "WARNING" not in r.stderr and "warning" not in r.stdout, (r.stdout, r.stderr)
+    lines = r.stdout.strip().splitlines()
+    assert len(lines) <= 12, r.stdout
+    assert lines[0].split()[:2] == ["eval", "engine"]
+    res = json.loads((out_dir / "result.json").read_text())
+    assert res["success"] and res["warnings"] == [] and res["nfev"] <= 2
+    table = lines[1:lines.index(next(x for x in lines if x.startswith("converged")))]
+    judged = [x for x in table if x.split()[1] == "numba"]
+    assert [int(x.split()[0]) for x in judged] == list(range(res["nfev"]))  # one row per judged evaluation
+    assert any(x.split()[:2] == ["-", "linear"] and "searched" in x for x in table)  # the surrogate's stage
+    assert not any("sensitivity" in x or "dKn/dE" in x for x in lines)
+    assert any(x.startswith("answer: Kn = ") for x in lines) and lines[-1] == f"run directory: {out_dir}"
+
+    more = _stiffcal("calibrate", "--resume", str(out_dir), "--verbose", "--quiet")
+    assert more.returncode == 0, more.stderr
+    rows = list(csv.DictReader(open(out_dir / "history.csv")))
+    table = more.stdout.splitlines()[1:1 + len(rows)]
+    assert [x.split()[1] for x in table] == [row["engine"] for row in rows]  # every row of both engines
+    assert any(x.startswith("sensitivity at the answer") for x in more.stdout.splitlines())
+    # the resumed run gives the same answer (every evaluation read back)
+    assert json.loads((out_dir / "result.json").read_text())["x"] == res["x"]
+    asked = _stiffcal("calibrate", "--resume", str(out_dir), "--sensitivity", "method", "--quiet")
+    assert asked.returncode == 0 and "dKn/dE" in asked.stdout
