@@ -210,7 +210,7 @@ def _target_sd(text: str | None, e_only: bool) -> tuple[float, float] | None:
 def run(args) -> int:
     from simulators.registry import get_simulator
 
-    from ..calibrate import check_settings, run_calibration
+    from ..calibrate import check_settings, make_target, run_calibration
     from ..errors import UsageError
     from ..result import Status
     from ..runfiles import result_record, write_run_files
