@@ -56,7 +56,7 @@ def model_from_run(run_dir: str | os.PathLike) -> ContactModel:
     stored = cfg["settings"] if "version" in cfg else {**LEGACY_DEFAULTS, **cfg["settings"]}
     st = settings_from_dict(stored, cfg_file)  # every setting the model states, none guessed
     dim = st.dim
-    info = _packing_info(d, st.packing, st.stress)
+    info = _packing_info(d, st.packing, st.stress, st.box)
     if info.get("radius") is None and st.radius:
         rmin, rmax = float(st.radius), float(st.rmax or st.radius)
         info.update(radius=0.5 * (rmin + rmax), radius_range=(rmin, rmax))
@@ -76,11 +76,12 @@ def _read_json(path: str) -> dict:
         raise RunDirectoryError(f"cannot read {path!r}: {exc}") from None
 
 
-def _packing_info(run_dir: str, given: str | None, stress: float | None) -> dict:
+def _packing_info(run_dir: str, given: str | None, stress: float | None, box=None) -> dict:
     """Path, median radius, radius range, density and box of the run's packing (what is found).
 
     The packing named in the settings (a relative path is taken from the working directory),
-    else the run's own ``packing.npz``; nothing if neither can be read.
+    read with the run's own ``box`` and ``stress`` (an imported text file holds no walls: the run
+    had them from ``--box``), else the run's own ``packing.npz``; nothing if neither can be read.
     """
     import numpy as np
 
@@ -91,7 +92,7 @@ def _packing_info(run_dir: str, given: str | None, stress: float | None) -> dict
         if not (path and os.path.isfile(path)):
             continue
         try:
-            p = load_packing(path, stress=stress) if not path.endswith(".npz") else load_packing(path)
+            p = load_packing(path, stress=stress, box=box) if not path.endswith(".npz") else load_packing(path)
         except SimulatorError:
             continue
         source = p.meta.get("source") if p.meta.get("format") not in (None, "npz") else None

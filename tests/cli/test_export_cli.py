@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from calib.cli.main import main
@@ -70,3 +71,25 @@ def test_export_from_given_stiffnesses(capsys):
     assert "--kn and --ks" in capsys.readouterr().err
     assert main(["export", "--kn", "-1e7", "--ks", "1", "--to", "pfc"]) == 2
     assert "kn = -10000000.0 is outside the valid range" in capsys.readouterr().err
+
+
+def test_export_of_a_text_specimen_calibrated_with_box_has_its_walls_and_radius(tmp_path, packing2d):
+    """A bare 'x y r' file holds no walls: the run has them from --box, and so must every export."""
+    from simulators.io import write_text_packing
+
+    spec = tmp_path / "bare.txt"
+    write_text_packing(packing2d, spec)
+    spec.write_text("".join(line for line in spec.read_text().splitlines(keepends=True) if not line.startswith("#")))
+    box = packing2d.box.reshape(-1)
+    run = tmp_path / "run"
+    out = _stiffcal("calibrate", "--simulator", "linear", "--packing", spec, "--stress", "1e6",
+                    f"--box={','.join(repr(float(v)) for v in box)}", "--E", "2e7", "--nu", "0.15", "-o", run, "--quiet")
+    assert out.returncode == 0, out.stderr
+    lmp = _stiffcal("export", run, "--to", "lammps").stdout
+    assert "${xlo}" not in lmp and "variable xlo" not in lmp
+    planes = re.findall(r"([xy])plane (\S+) (\S+)", lmp)
+    got = {a: (float(lo), float(hi)) for a, lo, hi in planes}
+    assert got["x"] == pytest.approx(tuple(box[:2]), rel=1e-10) and got["y"] == pytest.approx(tuple(box[2:]), rel=1e-10)
+    yade = _stiffcal("export", run, "--to", "yade").stdout
+    r = float(re.search(r"R_MEDIAN = (\S+)", yade).group(1))
+    assert r == pytest.approx(float(np.median(packing2d.radii)), rel=1e-10)
