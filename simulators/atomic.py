@@ -26,6 +26,31 @@ def os_reason(exc: OSError) -> str:
     return _REASONS.get(errno.errorcode.get(exc.errno or 0, ""), exc.strerror or str(exc))
 
 
+def check_replaceable(path: str | os.PathLike) -> None:
+    """Refuse a target that is not a regular file: the rename would replace a device (``/dev/zero``,
+    ``/dev/null``), a FIFO or a socket with a file, and a folder cannot be replaced at all.
+
+    Raises
+    ------
+    OutputError
+        Naming the path and what it is.
+    """
+    import stat
+
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise OutputError(f"cannot write {os.fspath(path)!r}: {os_reason(exc)}") from None
+    if stat.S_ISREG(mode):
+        return
+    what = ("a folder" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode)
+            else "a device")
+    raise OutputError(f"cannot write {os.fspath(path)!r}: it is {what}, not a file; stiffcal writes regular files "
+                      "only (to a new name, renamed over an old file)")
+
+
 @contextlib.contextmanager
 def atomic_open(path: str | os.PathLike, mode: str = "w", *, fsync: bool = False) -> Iterator[IO]:
     """Open a temporary file beside ``path``; when the block ends without error, rename it to ``path``.
@@ -49,6 +74,7 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", *, fsync: bool = False
         raise ValueError(f"mode = {mode!r} must be 'w' or 'wb'")
     target = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(target))
+    check_replaceable(target)
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(target)}.", suffix=".tmp", dir=folder)
     except OSError as exc:

@@ -95,6 +95,13 @@ def check_output_files(paths: list[tuple[str, str | None]], inputs: dict | None 
         _check_writable(opt, path, folder)
         if os.path.isdir(full):
             raise UsageError(f"{opt} = {path!r} is an existing folder; give a file name")
+        from simulators.atomic import check_replaceable
+        from simulators.errors import OutputError
+
+        try:
+            check_replaceable(full)
+        except OutputError as exc:
+            raise UsageError(f"{opt}: {exc}") from None
         for iname, ipath in reads.items():
             if _same_file(full, ipath):
                 raise UsageError(f"{opt} = {path!r} is the input --{iname.replace('_', '-')} = {ipath!r}; "

@@ -360,3 +360,21 @@ def test_a_target_warning_is_not_printed_before_a_refusal(tmp_path):
     finally:
         lock.release()
     assert "in use by process" in err and "confining stress" not in err
+
+
+def test_an_output_that_is_a_device_or_fifo_is_refused_and_left_as_it_is(finished, tmp_path):
+    """The rename of an atomic write would replace a device or FIFO with a file (as root, /dev/zero too)."""
+    import os
+    import stat
+
+    from simulators.atomic import check_replaceable
+    from simulators.errors import OutputError
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    err = _one_line(_stiffcal("export", str(finished), "--to", "lammps", "-o", str(fifo)))
+    assert "it is a FIFO, not a file" in err and stat.S_ISFIFO(os.stat(fifo).st_mode)
+    err = _one_line(_stiffcal("pack", "--n", "30", "-o", str(tmp_path / "p.npz"), "--export-text", str(fifo)))
+    assert "FIFO" in err and not (tmp_path / "p.npz").exists()
+    with pytest.raises(OutputError, match="it is a device, not a file"):
+        check_replaceable("/dev/null")  # looked at, never written
