@@ -374,7 +374,7 @@ def test_an_output_that_is_a_device_or_fifo_is_refused_and_left_as_it_is(finishe
     os.mkfifo(fifo)
     err = _one_line(_stiffcal("export", str(finished), "--to", "lammps", "-o", str(fifo)))
     assert "it is a FIFO, not a file" in err and stat.S_ISFIFO(os.stat(fifo).st_mode)
-    err = _one_line(_stiffcal("pack", "--n", "30", "-o", str(tmp_path / "p.npz"), "--export-text", str(fifo)))
-    assert "FIFO" in err and not (tmp_path / "p.npz").exists()
+    err = _one_line(_stiffcal("pack", "--n", "30", "-o", str(tmp_path / "new.npz"), "--export-text", str(fifo)))
+    assert "FIFO" in err and not (tmp_path / "new.npz").exists()
     with pytest.raises(OutputError, match="it is a device, not a file"):
         check_replaceable("/dev/null")  # looked at, never written
