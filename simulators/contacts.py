@@ -14,7 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .errors import SetupError
 from .packing import Packing
+from .resources import check_pair_memory
 
 
 @dataclass(frozen=True)
@@ -91,11 +93,19 @@ def overlapping_pairs(positions: np.ndarray, radii: np.ndarray) -> tuple[np.ndar
     Returns
     -------
     i, j : ndarray of int64, shape (M,)
+
+    Raises
+    ------
+    SetupError
+        The pairs within the search radius would not fit in memory
+        (:func:`simulators.resources.check_pair_memory`).
     """
     if len(radii) < 2:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
     tree = cKDTree(positions)
-    pairs = tree.query_pairs(2.0 * float(radii.max()), output_type="ndarray").astype(np.int64)
+    cutoff = 2.0 * float(radii.max())
+    check_pair_memory(tree, cutoff, "the overlap search")
+    pairs = tree.query_pairs(cutoff, output_type="ndarray").astype(np.int64)
     if len(pairs) == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
     d = np.linalg.norm(positions[pairs[:, 1]] - positions[pairs[:, 0]], axis=1)
@@ -103,6 +113,63 @@ def overlapping_pairs(positions: np.ndarray, radii: np.ndarray) -> tuple[np.ndar
     p = pairs[keep]
     order = np.lexsort((p[:, 1], p[:, 0]))
     return p[order, 0], p[order, 1]
+
+
+#: Centres closer than this fraction of the larger radius coincide: such a pair has no contact
+#: normal to speak of (exactly coincident ones have none, and the engines' equations become
+#: singular), so a file holding one is not a packing. Far below any real overlap (a DEM overlap
+#: is a few percent of a radius) and any rounding of a written file (17 digits).
+MIN_CENTRE_SEPARATION = 1e-6
+
+
+def coincident_centres(positions: np.ndarray, radii: np.ndarray) -> tuple[int, int, float] | None:
+    """The first pair of (nearly) coincident particles, or None.
+
+    A pair ``(i, j)`` is reported when ``|x_j - x_i| < MIN_CENTRE_SEPARATION * r_i`` (the larger
+    particle's radius decides: it is checked against its nearest neighbour). Exact duplicates are
+    found by sorting, the rest by a nearest-neighbour query (two neighbours per particle), so the
+    memory stays O(N) even for a million identical points, where a pair search would not.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (N, dim)
+        Finite centres, m.
+    radii : ndarray, shape (N,)
+        Positive radii, m.
+
+    Returns
+    -------
+    (i, j, distance) or None
+        ``i < j`` and their centre distance, m.
+    """
+    x = np.asarray(positions, np.float64)
+    r = np.asarray(radii, np.float64)
+    n = len(r)
+    if n < 2:
+        return None
+    order = np.lexsort(x.T[::-1])
+    same = np.all(x[order[1:]] == x[order[:-1]], axis=1)
+    if same.any():
+        k = int(np.argmax(same))
+        a, b = sorted((int(order[k]), int(order[k + 1])))
+        return a, b, 0.0
+    dist, idx = cKDTree(x).query(x, k=2)
+    close = dist[:, 1] < MIN_CENTRE_SEPARATION * r
+    if not close.any():
+        return None
+    k = int(np.argmax(close))
+    a, b = sorted((k, int(idx[k, 1])))
+    return a, b, float(dist[k, 1])
+
+
+def check_centres_apart(positions: np.ndarray, radii: np.ndarray, where: str = "the packing") -> None:
+    """Raise :class:`SetupError` if :func:`coincident_centres` finds a pair (message names both)."""
+    hit = coincident_centres(positions, radii)
+    if hit is not None:
+        i, j, d = hit
+        raise SetupError(f"{where}: particles {i} and {j} have {'the same centre' if d == 0 else f'centres {d:.3g} m apart'}"
+                         f" (radii {float(radii[i]):.6g}, {float(radii[j]):.6g} m): coincident or nearly coincident "
+                         f"particles (centres closer than {MIN_CENTRE_SEPARATION:g} times the larger radius) are not a packing")
 
 
 def wall_overlaps(packing: Packing) -> np.ndarray:

@@ -46,6 +46,23 @@ class ConvergenceError(RunError):
     """A servo or equilibrium stage did not reach its tolerance within its step budget."""
 
 
+def check_number(name: str, value) -> float:
+    """``float(value)`` of one real number (int, float, numpy scalar or 0-d array), else
+    :class:`SetupError` naming the parameter: text, ``None``, booleans, complex numbers,
+    sequences and arrays of several values are not numbers, whatever ``float()`` would make of them."""
+    import numbers
+
+    kind = getattr(getattr(value, "dtype", None), "kind", None)
+    if kind is not None:
+        ok = kind in "iuf" and getattr(value, "ndim", 0) == 0
+    else:
+        ok = isinstance(value, numbers.Real) and not isinstance(value, bool)
+    if not ok:
+        shown = f"{type(value).__name__} {value!r}"
+        raise SetupError(f"{name} must be a number, got {shown[:60]}")
+    return float(value)
+
+
 def check_positive(name: str, value: float, *, allow_zero: bool = False) -> float:
     """Return ``float(value)`` or raise :class:`SetupError` naming the parameter.
 
@@ -58,10 +75,7 @@ def check_positive(name: str, value: float, *, allow_zero: bool = False) -> floa
     allow_zero : bool
         Accept 0 as well.
     """
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise SetupError(f"{name} must be a number, got {value!r}") from None
+    v = check_number(name, value)
     ok = v >= 0 if allow_zero else v > 0
     if not ok or v != v or v == float("inf"):
         rng = "[0, inf)" if allow_zero else "(0, inf)"
@@ -71,10 +85,7 @@ def check_positive(name: str, value: float, *, allow_zero: bool = False) -> floa
 
 def check_range(name: str, value: float, lo: float, hi: float) -> float:
     """Return ``float(value)`` if ``lo <= value <= hi``, else raise :class:`SetupError`."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise SetupError(f"{name} must be a number, got {value!r}") from None
+    v = check_number(name, value)
     if not (lo <= v <= hi):
         raise SetupError(f"{name} = {value!r} is outside the valid range [{lo}, {hi}]")
     return v
@@ -82,6 +93,13 @@ def check_range(name: str, value: float, lo: float, hi: float) -> float:
 
 def check_dim(dim: int) -> int:
     """Return ``dim`` if it is 2 or 3, else raise :class:`SetupError`."""
-    if dim not in (2, 3):
+    if isinstance(dim, bool) or not _is_integer(dim) or dim not in (2, 3):
         raise SetupError(f"dim = {dim!r} is not supported; valid values are 2 and 3")
     return int(dim)
+
+
+def _is_integer(value) -> bool:
+    """An int or a numpy integer (``np.int64(2)``), not a bool or a float."""
+    import numbers
+
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)

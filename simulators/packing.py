@@ -56,6 +56,66 @@ def solid_volume(radii: np.ndarray, dim: int) -> float:
     return float(math.pi * np.sum(r**2)) if dim == 2 else float(4.0 / 3.0 * math.pi * np.sum(r**3))
 
 
+def numeric_array(name: str, value: Any, dtype: Any = np.float64) -> np.ndarray:
+    """``value`` as a contiguous ``dtype`` array, or :class:`SetupError` naming ``name``.
+
+    Real numbers only: strings, objects (``None``, ragged lists), complex and boolean values are
+    refused, so nothing is silently converted (complex to its real part, ``True`` to 1).
+    """
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError) as exc:
+        raise SetupError(f"{name} must be an array of numbers; {type(value).__name__} {value!r:.40} is not "
+                         f"({exc})") from None
+    if arr.dtype.kind not in "iuf":
+        what = {"b": "booleans", "c": "complex numbers", "U": "text", "S": "bytes", "O": "Python objects"}.get(
+            arr.dtype.kind, f"dtype {arr.dtype}")
+        raise SetupError(f"{name} must hold real numbers, got {what} (dtype {arr.dtype})")
+    if np.dtype(dtype).kind in "iu" and arr.dtype.kind == "f":
+        if not np.all(np.isfinite(arr)) or np.any(arr != np.round(arr)):
+            raise SetupError(f"{name} must hold integers, got non-integer values")
+    return np.ascontiguousarray(arr, dtype=dtype)
+
+
+def _shaped(name: str, value: Any, shape: tuple[int, ...], *, flat: bool = False, empty: bool = False,
+            dtype: Any = np.float64) -> np.ndarray:
+    """``value`` as an array of exactly ``shape``; ``flat`` also accepts it flattened, ``empty``
+    accepts any empty array when ``shape`` holds nothing. Else :class:`SetupError` naming ``name``."""
+    arr = numeric_array(name, value, dtype)
+    if arr.shape == shape:
+        return arr
+    size = int(np.prod(shape))
+    if (flat and arr.ndim == 1 and arr.size == size) or (empty and size == 0 and arr.size == 0):
+        return arr.reshape(shape)
+    raise SetupError(f"{name} must have shape {shape}, got {arr.shape}")
+
+
+def _finite(name: str, arr: np.ndarray) -> np.ndarray:
+    """``arr`` if every value is finite, else :class:`SetupError` naming ``name``."""
+    if not np.all(np.isfinite(arr)):
+        raise SetupError(f"{name} contain NaN or infinite values")
+    return arr
+
+
+def _contact_pairs(value: Any, n: int, dim: int) -> np.ndarray:
+    """The contact history's pairs (M, 2) int64: ``0 <= i < j < n`` or a wall ``-2 dim <= j <= -1``."""
+    if value is None:
+        return np.zeros((0, 2), np.int64)
+    arr = numeric_array("contact_pairs", value, np.int64)
+    if arr.size == 0:
+        return np.zeros((0, 2), np.int64)
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise SetupError(f"contact_pairs must have shape (M, 2), got {arr.shape}")
+    i, j = arr[:, 0], arr[:, 1]
+    bad = (i < 0) | (i >= n) | (j >= n) | (j < -2 * dim) | ((j >= 0) & (j <= i))
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise SetupError(f"contact_pairs row {k} = ({int(i[k])}, {int(j[k])}) names no contact of {n} particles: "
+                         f"valid are 0 <= i < j < {n} (particle pairs) and 0 <= i < {n}, -{2 * dim} <= j <= -1 "
+                         "(walls)")
+    return arr
+
+
 #: Fields of the contact law, shared by :class:`Material` and ``simulators.spec.TestParams``.
 LAW_FIELDS = ("kn", "ks", "friction", "damping", "wall_kn")
 
@@ -84,12 +144,13 @@ class ContactLaw:
     wall_kn: float | None = None
 
     def __post_init__(self) -> None:
-        check_positive("kn", self.kn)
-        check_positive("ks", self.ks, allow_zero=True)
-        check_range("friction", self.friction, 0.0, 10.0)
-        check_range("damping", self.damping, 0.0, 0.999)
+        # stored as the checked floats, so a numpy scalar or an int becomes a plain float
+        object.__setattr__(self, "kn", check_positive("kn", self.kn))
+        object.__setattr__(self, "ks", check_positive("ks", self.ks, allow_zero=True))
+        object.__setattr__(self, "friction", check_range("friction", self.friction, 0.0, 10.0))
+        object.__setattr__(self, "damping", check_range("damping", self.damping, 0.0, 0.999))
         if self.wall_kn is not None:
-            check_positive("wall_kn", self.wall_kn)
+            object.__setattr__(self, "wall_kn", check_positive("wall_kn", self.wall_kn))
 
     @property
     def kw(self) -> float:
@@ -121,7 +182,7 @@ class Material(ContactLaw):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_positive("density", self.density)
+        object.__setattr__(self, "density", check_positive("density", self.density))
 
 
 @dataclass(frozen=True)
@@ -164,32 +225,44 @@ class Packing:
     meta: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        pos = np.ascontiguousarray(self.positions, dtype=np.float64)
+        # Every array is checked here, the one door into a Packing (files, engines, scripts): its
+        # type, its exact shape, finite values; the contact history's indices must name
+        # particles or walls. A failed check is a SetupError naming the array.
+        if not isinstance(self.material, Material):
+            raise SetupError(f"material must be a Material, got {type(self.material).__name__} {self.material!r:.60}")
+        pos = numeric_array("positions", self.positions)
         if pos.ndim != 2:
             raise SetupError(f"positions must have shape (N, dim), got {pos.shape}")
         n, dim = pos.shape
         check_dim(dim)
-        rad = np.ascontiguousarray(self.radii, dtype=np.float64).reshape(-1)
+        rad = numeric_array("radii", self.radii)
+        if rad.shape == (n, 1):
+            rad = rad.reshape(n)
         if rad.shape != (n,):
-            raise SetupError(f"radii must have shape ({n},), got {rad.shape}")
+            raise SetupError(f"radii must have shape ({n},) like the {n} positions, got {rad.shape}")
         if n and (not np.all(np.isfinite(rad)) or rad.min() <= 0):
             raise SetupError(f"radii must be positive and finite; smallest is {rad.min()!r}")
-        if not np.all(np.isfinite(pos)):
-            raise SetupError("positions contain NaN or infinite values")
-        box = np.ascontiguousarray(self.box, dtype=np.float64).reshape(dim, 2)
+        _finite("positions", pos)
+        box = _shaped("box", self.box, (dim, 2), flat=True)
+        _finite("box", box)
         if np.any(box[:, 1] <= box[:, 0]):
             raise SetupError(f"box must have lo < hi on every axis, got {box.tolist()}")
-        vel = np.zeros((n, dim)) if self.velocities is None else np.ascontiguousarray(self.velocities, dtype=np.float64).reshape(n, dim)
+        vel = np.zeros((n, dim)) if self.velocities is None else _finite(
+            "velocities", _shaped("velocities", self.velocities, (n, dim)))
         nrot = 1 if dim == 2 else 3
-        spins = np.zeros((n, nrot)) if self.spins is None else np.ascontiguousarray(self.spins, dtype=np.float64).reshape(n, nrot)
-        pairs = np.zeros((0, 2), np.int64) if self.contact_pairs is None else np.ascontiguousarray(self.contact_pairs, dtype=np.int64).reshape(-1, 2)
-        shear = np.zeros((len(pairs), dim)) if self.contact_shear is None else np.ascontiguousarray(self.contact_shear, dtype=np.float64).reshape(len(pairs), dim)
-        check_positive("stress", self.stress, allow_zero=True)
+        spins = np.zeros((n, nrot)) if self.spins is None else _finite(
+            "spins", _shaped("spins", self.spins, (n, nrot), flat=dim == 2))
+        pairs = _contact_pairs(self.contact_pairs, n, dim)
+        shear = np.zeros((len(pairs), dim)) if self.contact_shear is None else _finite(
+            "contact_shear", _shaped("contact_shear", self.contact_shear, (len(pairs), dim), empty=True))
+        stress = check_positive("stress", self.stress, allow_zero=True)
+        if not isinstance(self.meta, dict):
+            raise SetupError(f"meta must be a dict, got {type(self.meta).__name__} {self.meta!r:.60}")
         for name, arr in (("positions", pos), ("radii", rad), ("box", box), ("velocities", vel),
                           ("spins", spins), ("contact_pairs", pairs), ("contact_shear", shear)):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
-        object.__setattr__(self, "stress", float(self.stress))
+        object.__setattr__(self, "stress", stress)
         object.__setattr__(self, "meta", dict(self.meta))
 
     # ------------------------------------------------------------------ derived geometry

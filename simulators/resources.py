@@ -46,3 +46,43 @@ def check_memory(what: str, needed: float, available: float | None = None) -> No
     if avail is not None and needed > avail:
         raise SetupError(f"{what} needs about {needed / GiB:.3g} GiB of memory and this machine has "
                          f"{avail / GiB:.3g} GiB available; use fewer particles or a larger machine")
+
+
+#: Peak bytes per neighbour pair of ``cKDTree.query_pairs`` and the arrays callers derive from it
+#: (the (M, 2) int64 pairs and their int64 copy, branch vectors, distances, masks).
+BYTES_PER_PAIR = 96.0
+
+
+def check_pair_memory(tree, cutoff: float, what: str, available: float | None = None) -> int:
+    """Number of pairs of ``tree``'s points closer than ``cutoff``, refused before they are listed
+    if listing them would exceed the available memory.
+
+    ``cKDTree.count_neighbors`` counts without listing: a cloud of identical or nearly identical
+    points (every pair within ``cutoff``, N^2/2 of them) is counted in a few node comparisons,
+    so the refusal costs nothing where ``query_pairs`` would allocate until the machine runs out.
+
+    Parameters
+    ----------
+    tree : scipy.spatial.cKDTree
+    cutoff : float
+        Search radius, m.
+    what : str
+        The search, as the message names it.
+    available : float, optional
+        Bytes available (default :func:`available_memory`).
+
+    Returns
+    -------
+    int
+        The number of unordered pairs ``i < j`` within ``cutoff``.
+
+    Raises
+    ------
+    SetupError
+        The pairs would not fit in memory.
+    """
+    n = int(tree.n)
+    pairs = (int(tree.count_neighbors(tree, float(cutoff))) - n) // 2
+    check_memory(f"{what}: {pairs} neighbour pairs among {n} particles (centres within {float(cutoff):.3g} m)",
+                 BYTES_PER_PAIR * pairs, available)
+    return pairs

@@ -14,6 +14,7 @@ from typing import IO, Iterator
 
 from ..atomic import atomic_open as _atomic_open
 from ..errors import PackingFileError
+from ..reading import TEXT_EXPANSION, read_bytes
 
 
 @contextlib.contextmanager
@@ -39,22 +40,20 @@ def atomic_open(path: str | os.PathLike, mode: str = "w") -> Iterator[IO]:
 def read_lines(path: str) -> list[str]:
     """All lines of a text file (newlines stripped); a clear error if it is not text.
 
+    Read through :func:`simulators.reading.read_text`: a regular file only, never blocking, its
+    size bounded by the available memory.
+
     Raises
     ------
     PackingFileError
-        If the file is missing, a directory, unreadable or not UTF-8/ASCII text.
+        If the file is missing, a directory, not a regular file (FIFO, device), too large,
+        unreadable or not UTF-8/ASCII text.
     """
-    if not os.path.exists(path):
-        raise PackingFileError(f"packing file {path!r} does not exist")
-    if os.path.isdir(path):
-        raise PackingFileError(f"packing file {path!r} is a directory, not a file")
+    data = read_bytes(path, "packing file", error=PackingFileError, expansion=TEXT_EXPANSION)
     try:
-        with open(path, encoding="utf-8") as fh:
-            return fh.read().splitlines()
+        return data.decode("utf-8").splitlines()
     except UnicodeDecodeError:
         raise PackingFileError(f"packing file {path!r} is neither a .npz packing nor text") from None
-    except OSError as exc:
-        raise PackingFileError(f"cannot read packing file {path!r}: {exc.strerror or exc}") from None
 
 
 def line_error(path: str, lineno: int, expected: str, got: str) -> PackingFileError:

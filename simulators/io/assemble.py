@@ -5,6 +5,9 @@ decides the dimension, takes the box from the caller or the file, checks every p
 builds the packing. The checks, each one line naming the file and the line:
 
 * coordinates and radii are finite numbers, radii are positive;
+* no two centres coincide (closer than 1e-6 times the larger radius:
+  :func:`~simulators.contacts.coincident_centres`); such a pair has no contact normal, and a million
+  identical points would otherwise exhaust memory in the overlap search);
 * every centre lies inside the box (``lo <= x <= hi`` on every axis), so the walls contain the
   specimen;
 * at least :data:`MIN_PARTICLES` particles: 3 discs or 4 spheres, the fewest that span the plane
@@ -34,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from ..contacts import overlapping_pairs
+from ..contacts import MIN_CENTRE_SEPARATION, coincident_centres, overlapping_pairs
 from ..errors import PackingFileError, SetupError, check_positive
 from ..packing import Material, Packing
 
@@ -216,6 +219,14 @@ def check_particles(path: str, x: np.ndarray, r: np.ndarray, box: np.ndarray, bo
     if bad.any():
         k = int(np.argmax(bad))
         raise PackingFileError(f"{at(k)}radius {float(r[k])!r} of particle {k} is not in (0, inf)")
+    hit = coincident_centres(x, r)
+    if hit is not None:
+        i, j, d = hit
+        other = f" (line {lines[j]})" if lines is not None else ""
+        gap = "the same centre" if d == 0 else f"centres {d:.3g} m apart"
+        raise PackingFileError(f"{at(i)}particles {i} and {j}{other} have {gap}, closer than "
+                               f"{MIN_CENTRE_SEPARATION:g} times the larger radius: coincident or nearly coincident particles "
+                               "are not a packing")
     out = np.any((x < box[:, 0]) | (x > box[:, 1]), axis=1)
     if out.any():
         k = int(np.argmax(out))

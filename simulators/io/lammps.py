@@ -86,10 +86,7 @@ def read_lammps_data(path: str) -> RawParticles:
             raise line_error(path, k + 1, "an orthogonal box (xlo xhi, ylo yhi, zlo zhi)", body)
         elif (m := _HEADER_COUNT.match(body)) and _is_number(m.group(1)):
             if m.group(2) == "atoms":
-                try:
-                    natoms = int(m.group(1))
-                except ValueError:
-                    raise line_error(path, k + 1, "an integer count 'N atoms'", body) from None
+                natoms = _count(path, k + 1, m.group(1), "an integer count 'N atoms' (N >= 0)", body)
         else:
             break  # the first section keyword
         k += 1
@@ -141,6 +138,17 @@ def read_lammps_data(path: str) -> RawParticles:
                         velocities=velocities, spins=spins)
 
 
+def _count(path: str, lineno: int, token: str, expected: str, shown: str | None = None) -> int:
+    """A non-negative integer count on a header line, or :func:`line_error` naming the line."""
+    try:
+        n = int(token)
+    except ValueError:
+        n = -1
+    if n < 0:
+        raise line_error(path, lineno, expected, token if shown is None else shown)
+    return n
+
+
 def _atom_id(path: str, lineno: int, token: str) -> int:
     try:
         return int(token)
@@ -159,10 +167,8 @@ def read_lammps_dump(path: str) -> RawParticles:
     while k < len(lines):
         s = lines[k].strip()
         if s.startswith("ITEM: NUMBER OF ATOMS"):
-            try:
-                n = int(lines[k + 1])
-            except (IndexError, ValueError):
-                raise line_error(path, k + 2, "the number of atoms", lines[k + 1] if k + 1 < len(lines) else "") from None
+            text = lines[k + 1] if k + 1 < len(lines) else ""
+            n = _count(path, k + 2, text.strip(), "the number of atoms (an integer >= 0)")
             k += 2
         elif s.startswith("ITEM: BOX BOUNDS"):
             if "xy" in s.split():

@@ -16,6 +16,7 @@ from typing import Any, Callable
 
 from ..errors import PackingFileError, SetupError
 from ..packing import Material, Packing
+from ..reading import input_path, open_regular
 from ._files import read_lines
 from .assemble import RawParticles, assemble, check_particles
 from .lammps import read_lammps_data, read_lammps_dump, write_lammps_data
@@ -51,12 +52,9 @@ def detect_format(path: str | os.PathLike) -> str:
     PackingFileError
         If the file does not exist, is a directory or is not text.
     """
-    p = os.fspath(path)
-    if not os.path.exists(p):
-        raise PackingFileError(f"packing file {p!r} does not exist")
-    if os.path.isdir(p):
-        raise PackingFileError(f"packing file {p!r} is a directory, not a file")
-    with open(p, "rb") as fh:
+    p = input_path(path, "packing file", PackingFileError)
+    fh, _ = open_regular(p, "packing file", error=PackingFileError)
+    with fh:
         if fh.read(4) == MAGIC:
             return "npz"
     lines = [s.strip() for s in read_lines(p)[:200]]
@@ -110,7 +108,7 @@ def load_packing(path: str | os.PathLike, *, box: Any = None, stress: float | No
     SetupError
         A bad argument (box count, dim, ``box`` with a ``.npz``).
     """
-    p = os.fspath(path)
+    p = input_path(path, "packing file", PackingFileError)
     fmt = detect_format(p)
     if fmt != "npz" and p.lower().endswith(".npz"):
         raise PackingFileError(f"packing file {p!r} is not a readable .npz packing (it is not a zip archive)")
@@ -143,10 +141,12 @@ def write_packing(packing: Packing, path: str | os.PathLike, fmt: str = "npz") -
 def packing_digest(path: str | os.PathLike) -> str:
     """SHA-256 of the file's bytes (hex): a run directory stores it to refuse a changed packing."""
     h = hashlib.sha256()
+    p = input_path(path, "packing file", PackingFileError)
+    fh, _ = open_regular(p, "packing file", error=PackingFileError)
     try:
-        with open(os.fspath(path), "rb") as fh:
+        with fh:
             for block in iter(lambda: fh.read(1 << 20), b""):
                 h.update(block)
     except OSError as exc:
-        raise PackingFileError(f"cannot read packing file {os.fspath(path)!r}: {exc.strerror or exc}") from None
+        raise PackingFileError(f"cannot read packing file {p!r}: {exc.strerror or exc}") from None
     return h.hexdigest()

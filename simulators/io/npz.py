@@ -11,11 +11,14 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
 
 import numpy as np
 
 from ..errors import PackingFileError, SetupError
-from ..packing import FORMAT_VERSION, Material, Packing
+from ..packing import FORMAT_VERSION, Material, Packing, numeric_array
+from ..reading import input_path, open_regular
+from ..resources import check_memory
 from ._files import atomic_open
 
 #: First bytes of every zip archive, hence of every ``.npz``.
@@ -41,39 +44,79 @@ def write_npz(packing: Packing, path: str | os.PathLike) -> str:
     return p
 
 
+#: Memory per byte of a ``.npz``'s uncompressed members while it is read and checked (the arrays,
+#: their float64 copies in :class:`Packing`), bytes.
+NPZ_EXPANSION = 3.0
+
+
 def read_npz(path: str | os.PathLike) -> Packing:
     """Read a packing written by :func:`write_npz` (or :meth:`Packing.save`).
+
+    The file must be a regular file; the uncompressed size its zip directory declares is checked
+    against the available memory before any array is read (a zip bomb is refused, not inflated).
+    Every array then goes through :class:`Packing`'s checks, ``material`` must be 6 numbers,
+    ``stress`` one number and ``meta`` a JSON object.
 
     Raises
     ------
     PackingFileError
-        If the file is missing, not an ``.npz`` packing, or its arrays are inconsistent.
+        If the file is missing, not an ``.npz`` packing, or its arrays are inconsistent; the
+        message names the file and the array.
     """
-    p = os.fspath(path)
-    if not os.path.exists(p):
-        raise PackingFileError(f"packing file {p!r} does not exist")
-    try:
-        with np.load(p, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    except Exception as exc:  # zipfile/pickle/format errors
-        raise PackingFileError(f"packing file {p!r} is not a readable .npz packing ({exc})") from None
+    p = input_path(path, "packing file", PackingFileError)
+    fh, size = open_regular(p, "packing file", error=PackingFileError)
+    with fh:
+        try:
+            with zipfile.ZipFile(fh) as zf:
+                inflated = sum(max(int(i.file_size), 0) for i in zf.infolist())
+        except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
+            raise PackingFileError(f"packing file {p!r} is not a readable .npz packing ({exc})") from None
+        try:
+            check_memory(f"reading packing file {p!r} ({inflated} bytes uncompressed)", NPZ_EXPANSION * inflated)
+        except SetupError as exc:
+            raise PackingFileError(str(exc)) from None
+        fh.seek(0)
+        try:
+            with np.load(fh, allow_pickle=False) as z:
+                data = {k: z[k] for k in z.files}
+        except Exception as exc:  # zipfile/format errors, pickled object arrays
+            raise PackingFileError(f"packing file {p!r} is not a readable .npz packing ({exc})") from None
     required = ("positions", "radii", "box", "material")
     missing = [k for k in required if k not in data]
     if missing:
         raise PackingFileError(f"packing file {p!r} lacks {', '.join(missing)}; write it with Packing.save")
-    mat = np.asarray(data["material"], float).reshape(-1)
-    if mat.size != 6:
-        raise PackingFileError(f"packing file {p!r}: 'material' has {mat.size} values; expected 6 "
-                               "(kn, ks, friction, density, damping, wall_kn)")
     try:
+        mat = numeric_array("material", data["material"]).reshape(-1)
+        if mat.size != 6:
+            raise SetupError(f"'material' has {mat.size} values; expected 6 (kn, ks, friction, density, damping, "
+                             "wall_kn or NaN)")
         material = Material(kn=float(mat[0]), ks=float(mat[1]), friction=float(mat[2]),
                             density=float(mat[3]), damping=float(mat[4]),
                             wall_kn=None if np.isnan(mat[5]) else float(mat[5]))
-        meta = json.loads(str(data["meta"])) if "meta" in data else {}
+        stress = numeric_array("stress", data.get("stress", 0.0))
+        if stress.size != 1:
+            raise SetupError(f"'stress' holds {stress.size} values; expected one number, Pa")
+        meta = _meta(data.get("meta"))
         return Packing(positions=data["positions"], radii=data["radii"], box=data["box"],
-                       material=material, stress=float(data.get("stress", 0.0)),
+                       material=material, stress=float(stress.reshape(-1)[0]),
                        velocities=data.get("velocities"), spins=data.get("spins"),
                        contact_pairs=data.get("contact_pairs"), contact_shear=data.get("contact_shear"),
                        meta=meta)
-    except (SetupError, ValueError) as exc:
+    except SetupError as exc:
         raise PackingFileError(f"packing file {p!r} holds an invalid packing: {exc}") from None
+
+
+def _meta(value) -> dict:
+    """``meta`` of a ``.npz``: JSON text of an object, or absent."""
+    if value is None:
+        return {}
+    arr = np.asarray(value)
+    if arr.shape != () or arr.dtype.kind not in "US":
+        raise SetupError(f"'meta' must be JSON text, got an array of shape {arr.shape} and dtype {arr.dtype}")
+    try:
+        meta = json.loads(str(arr))
+    except ValueError as exc:
+        raise SetupError(f"'meta' is not valid JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise SetupError(f"'meta' must be a JSON object, got {type(meta).__name__} {json.dumps(meta)[:40]}")
+    return meta
