@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 
 from simulators.contacts import packing_stats
 from simulators.diagnostics import FALLBACKS, fallback_warnings
-from simulators.errors import RunError, SimulatorError
+from simulators.errors import RunError, SimulatorError, UnsupportedError
 from simulators.interface import Simulator
 from simulators.measure import ELASTIC
 from simulators.io import load_packing as read_packing
@@ -111,7 +111,7 @@ def prepare(s: Settings, sim: Simulator, rundir: RunDirectory | None, progress: 
     if packing is None and (s.mode == "retest" or s.estimate == "packing"):
         kn_c, ks_c = (pre["kn"], pre["ks"]) if pre else (1e8, 5e7)
         if not sim.can_pack:
-            raise SimulatorError(f"simulator {sim.name!r} cannot make packings; give a packing file")
+            raise UnsupportedError(f"simulator {sim.name!r} cannot make packings; give a packing file")
         packing = sim.make_packing(make_spec(s, kn_c, ks_c), progress)
         if rundir is not None:
             rundir.save_packing(packing)

@@ -182,17 +182,51 @@ def settings_from_dict(data: dict, source: str) -> Settings:
 
 def load_config(path: str) -> dict:
     """Read a TOML file of settings (same names as :class:`Settings`; a ``case`` key selects a preset,
-    ``seeds`` and ``workers`` make it an ensemble, :mod:`calib.ensemble`)."""
+    ``seeds`` and ``workers`` make it an ensemble, :mod:`calib.ensemble`).
+
+    The file is read through :func:`simulators.reading.read_text` (a regular file, never blocking,
+    size-bounded, UTF-8) and every value is checked for its type here, so a wrong type is one
+    line naming the key, never an exception from deeper down.
+
+    Raises
+    ------
+    CalibError
+        Missing, not a regular file, not UTF-8 (binary, UTF-16), not TOML, an unknown key or a
+        value of the wrong type.
+    """
+    from simulators.reading import read_text
+
+    text = read_text(path, "config file", error=CalibError)
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise CalibError(f"config file {path!r} does not exist") from None
-    except (OSError, tomllib.TOMLDecodeError) as exc:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
         raise CalibError(f"config file {path!r} cannot be read as TOML: {exc}") from None
     known = set(Settings.__dataclass_fields__) | {"case", "seeds", "workers"}  # seeds, workers: an ensemble
     unknown = sorted(set(data) - known)
     if unknown:
         raise CalibError(f"config file {path!r} has unknown settings: {', '.join(unknown)}; "
                          f"valid: {', '.join(sorted(known))}")
+    try:
+        for name, value in data.items():
+            if name in Settings.__dataclass_fields__:
+                _check_type(name, value, str(Settings.__dataclass_fields__[name].type))
+        _check_config_keys(data)
+    except CalibError as exc:
+        raise CalibError(f"config file {path!r}: {exc}") from None
     return data
+
+
+def _check_config_keys(data: dict) -> None:
+    """Types of the keys of a config file that are not :class:`Settings` fields."""
+    if "case" in data and not isinstance(data["case"], str):
+        raise CalibError(f"case = {data['case']!r} must be a preset name (text), one of {', '.join(PRESETS)}")
+    if "workers" in data:
+        w = data["workers"]
+        if isinstance(w, bool) or not isinstance(w, int) or w < 1:
+            raise CalibError(f"workers = {w!r} must be an integer >= 1 (parallel processes)")
+    if "seeds" in data:
+        v = data["seeds"]
+        ok = (isinstance(v, str) or (isinstance(v, int) and not isinstance(v, bool))
+              or (isinstance(v, list) and all(isinstance(k, int) and not isinstance(k, bool) for k in v)))
+        if not ok:
+            raise CalibError(f"seeds = {v!r} must be seeds like \"1-8\" or \"1,3,5\", or a list of integers")

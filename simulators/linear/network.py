@@ -30,6 +30,7 @@ from scipy.spatial import cKDTree
 from ..contacts import contacts_from_geometry, wall_overlaps
 from ..errors import SetupError, check_positive
 from ..packing import Packing
+from ..resources import check_pair_memory
 
 
 @dataclass(frozen=True)
@@ -174,7 +175,9 @@ def periodic_network(positions: np.ndarray, radii: np.ndarray, cell, kn: float =
         raise SetupError("the periodic cell must be more than 4 radii wide (minimum image)")
     xw = np.mod(x, L)
     tree = cKDTree(xw, boxsize=L)
-    pairs = tree.query_pairs(2.0 * (1 + touch) * r.max(), output_type="ndarray").astype(np.int64)
+    cutoff = 2.0 * (1 + touch) * float(r.max())
+    check_pair_memory(tree, cutoff, "the periodic contact search")
+    pairs = tree.query_pairs(cutoff, output_type="ndarray").astype(np.int64)
     pairs.sort(axis=1)
     d = xw[pairs[:, 1]] - xw[pairs[:, 0]]
     d -= L * np.round(d / L)
