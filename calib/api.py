@@ -78,6 +78,73 @@ class Response:
             "warnings": [dict(w) for w in self.warnings]}
 
 
+def _number(name: str, value: Any, *, allow_zero: bool = False) -> float:
+    """A stiffness-like argument: one real number in (0, inf) (``[0, inf)`` with ``allow_zero``)
+    as a float; :class:`~simulators.errors.SetupError` naming ``name`` for anything else (text,
+    ``None``, a list, a dict, an array, a bool), never the ``TypeError`` of ``float()``."""
+    from simulators.errors import check_positive
+
+    return check_positive(name, value, allow_zero=allow_zero)
+
+
+def _path(name: str, value: Any, *, optional: bool = False) -> str | None:
+    """A path argument (str or PathLike) as ``str``; :class:`CalibError` naming ``name`` otherwise."""
+    from simulators.reading import input_path
+
+    from .errors import CalibError
+
+    if value is None and optional:
+        return None
+    return input_path(value, name, CalibError)
+
+
+def _callable(name: str, value: Any) -> Any:
+    """``None`` or a callable; :class:`CalibError` naming ``name`` otherwise."""
+    from .errors import CalibError
+
+    if value is not None and not callable(value):
+        raise CalibError(f"{name} must be a function (or None), got {type(value).__name__} {value!r:.40}")
+    return value
+
+
+def _flag(name: str, value: Any) -> bool:
+    """A ``True``/``False`` argument (numpy booleans too); :class:`CalibError` otherwise."""
+    from .errors import CalibError
+
+    if type(value).__name__ not in ("bool", "bool_"):
+        raise CalibError(f"{name} must be True or False, got {type(value).__name__} {value!r:.40}")
+    return bool(value)
+
+
+def _count(name: str, value: Any) -> int:
+    """An integer >= 1 (``np.int64`` too); :class:`CalibError` naming ``name`` otherwise."""
+    import numbers
+
+    from .errors import CalibError
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
+        raise CalibError(f"{name} = {value!r:.40} must be an integer >= 1")
+    return int(value)
+
+
+def _name(name: str, value: Any, *, optional: bool = False) -> str | None:
+    """A text argument (an engine or preset name); :class:`CalibError` naming ``name`` otherwise."""
+    from .errors import CalibError
+
+    if value is None and optional:
+        return None
+    if not isinstance(value, str):
+        raise CalibError(f"{name} must be a name (text), got {type(value).__name__} {value!r:.40}")
+    return value
+
+
+def _packing_arg(packing: Any) -> Packing | str:
+    """A :class:`Packing` or a packing file path; :class:`CalibError` naming ``packing`` otherwise."""
+    if isinstance(packing, Packing):
+        return packing
+    return _path("packing (a Packing or a packing file path)", packing)
+
+
 def _packing_file_settings(over: dict) -> dict:
     """A packing file's own dimension and confining stress, as the command line takes them."""
     path = over.get("packing")
@@ -106,6 +173,9 @@ def settings(case: str | None = None, **overrides: Any) -> Settings:
     unknown = sorted(set(overrides) - set(Settings.__dataclass_fields__))
     if unknown:
         raise CalibError(f"unknown settings: {', '.join(unknown)}; valid: {', '.join(Settings.__dataclass_fields__)}")
+    case = _name("case", case, optional=True)
+    if overrides.get("packing") is not None:
+        overrides = dict(overrides, packing=_path("packing", overrides["packing"]))
     over = _packing_file_settings({k: v for k, v in overrides.items() if v is not None or k in ("nu", "rmax")})
     if case is not None:
         return from_preset(case, **over)
@@ -146,8 +216,12 @@ def evaluate(packing: Packing | str | os.PathLike, kn: float, ks: float, simulat
 
     from .calibrate import make_target, make_test_params
 
+    packing = _packing_arg(packing)
+    kn, ks = _number("kn", kn), _number("ks", ks, allow_zero=True)
+    simulator = _name("simulator", simulator)
+    progress = _callable("progress", progress)
     if not isinstance(packing, Packing):
-        s0 = settings(case, simulator=simulator, packing=str(packing), **settings_)
+        s0 = settings(case, simulator=simulator, packing=packing, **settings_)
         packing = load_packing(s0.packing, box=s0.box, stress=s0.stress, dim=s0.dim)
     else:
         over = {"dim": packing.dim, **({"stress": packing.stress} if packing.stress > 0 else {}), **settings_}
@@ -200,6 +274,9 @@ def calibrate(*, case: str | None = None, out: str | os.PathLike | None = None, 
     from .rundir import RunDirectory
     from .runfiles import write_run_files
 
+    out = _path("out", out, optional=True)
+    probe = _flag("probe", probe)
+    progress, on_evaluation = _callable("progress", progress), _callable("on_evaluation", on_evaluation)
     s = settings(case, **settings_)
     rundir = RunDirectory(out) if out is not None else None
     res, last = run_calibration(s, get_simulator(s.simulator), rundir, progress, on_evaluation, case=case,
@@ -216,6 +293,8 @@ def calibrate_ensemble(seeds, out: str | os.PathLike, *, workers: int = 1, case:
     from .ensemble import run_ensemble
     from .ensemble_report import record, write
 
+    out = _path("out", out)
+    workers, probe, progress = _count("workers", workers), _flag("probe", probe), _callable("progress", progress)
     s = settings(case, **settings_)
     er = run_ensemble(s, seeds, out, workers=workers, case=case, progress=progress, probe=probe)
     if not er.interrupted:
@@ -225,9 +304,22 @@ def calibrate_ensemble(seeds, out: str | os.PathLike, *, workers: int = 1, case:
 
 def scan(run_dir: str | os.PathLike, *, engine: str = "linear", ratios=None, workers: int = 1, progress=None):
     """The uniqueness scan of a finished run directory (:func:`calib.uniqueness_run.scan_run_directory`)."""
+    import numpy as np
+
+    from .errors import CalibError
+
+    from simulators.packing import numeric_array
+
     from .uniqueness import RATIOS
     from .uniqueness_run import scan_run_directory
 
+    run_dir, engine = _path("run_dir", run_dir), _name("engine", engine)
+    workers, progress = _count("workers", workers), _callable("progress", progress)
+    if ratios is not None:
+        r = numeric_array("ratios", ratios).reshape(-1)
+        if r.size < 3 or not (np.all(np.isfinite(r)) and np.all(r > 0) and np.all(np.diff(r) > 0)):
+            raise CalibError(f"ratios = {ratios!r:.60} must be at least 3 increasing Ks/Kn values in (0, inf)")
+        ratios = [float(v) for v in r]
     return scan_run_directory(run_dir, engine=engine, ratios=RATIOS if ratios is None else ratios,
                               workers=workers, progress=progress)[0]
 
@@ -257,10 +349,15 @@ def grainlearning_callback(packing, *, E: float, nu: float, simulator: str = "li
         As for :func:`evaluate`.
     """
     import numpy as np
-    from simulators.errors import RunError
+    from simulators.errors import RunError, SetupError, check_range
     from simulators.io import load_packing
 
-    pk = packing if isinstance(packing, Packing) else load_packing(packing)
+    E, nu = _number("E", E), check_range("nu", nu, -1.0, 0.5)
+    if nu == 0:
+        raise SetupError("nu = 0 cannot scale the observable nu*/nu; give the target's nonzero nu")
+    simulator, on_failure = _name("simulator", simulator), _callable("on_failure", on_failure)
+    pk = _packing_arg(packing)
+    pk = pk if isinstance(pk, Packing) else load_packing(pk)
     log: list = []
 
     def run_sim(calib) -> None:

@@ -7,11 +7,11 @@ the run's ``packing.npz``) the median radius, radius range, density and walls.
 
 from __future__ import annotations
 
-import json
 import os
 from datetime import datetime, timezone
 
 from .errors import RunDirectoryError
+from .records import checked_result, read_json_object, stored_settings
 from .export import ContactModel
 
 
@@ -35,16 +35,14 @@ def model_from_run(run_dir: str | os.PathLike) -> ContactModel:
         what = ("has not finished; continue it with stiffcal calibrate --resume " + d
                 if os.path.exists(cfg_file) else "is not a stiffcal run directory")
         raise RunDirectoryError(f"{d!r} has no result.json: the run {what}")
-    res, cfg = _read_json(res_file), (_read_json(cfg_file) if os.path.exists(cfg_file) else {})
+    res = checked_result(read_json_object(res_file, "result file"), res_file)
+    cfg = read_json_object(cfg_file, "config file") if os.path.exists(cfg_file) else {}
     if not res.get("success"):
         raise RunDirectoryError(f"the run in {d!r} did not converge (status {res.get('status')}: "
                                 f"{res.get('message', 'no message')}); its best point is no calibration: "
                                 f"continue it with stiffcal calibrate --resume {d}")
-    try:
-        kn, ks = float(res["x"]["kn"]), float(res["x"]["ks"])
-    except (KeyError, TypeError, ValueError):
-        raise RunDirectoryError(f"{res_file!r} has no x.kn and x.ks") from None
-    s = cfg.get("settings", {})
+    kn, ks = float(res["x"]["kn"]), float(res["x"]["ks"])
+    s = stored_settings(cfg, cfg_file).as_dict() if cfg else {}
     dim = int(s.get("dim", 2))
     info = _packing_info(d, s.get("packing"), s.get("stress"))
     if info.get("radius") is None and s.get("radius"):
@@ -55,14 +53,6 @@ def model_from_run(run_dir: str | os.PathLike) -> ContactModel:
                         dim=dim, E=s.get("E"), nu=s.get("nu"),
                         convention=res.get("convention") or (s.get("convention") if dim == 2 else "3d"),
                         date=mtime.strftime("%Y-%m-%d %H:%M UTC"), source=os.path.abspath(d), **info)
-
-
-def _read_json(path: str) -> dict:
-    try:
-        with open(path, encoding="utf-8") as fh:
-            return json.load(fh)
-    except (OSError, json.JSONDecodeError) as exc:
-        raise RunDirectoryError(f"cannot read {path!r}: {exc}") from None
 
 
 def _packing_info(run_dir: str, given: str | None, stress: float | None) -> dict:

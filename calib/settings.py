@@ -7,6 +7,7 @@ the paper's alpha, eta and beta; ``default`` is a small 2D case that runs in a f
 from __future__ import annotations
 
 import dataclasses
+import numbers
 import tomllib
 from dataclasses import dataclass, field
 from typing import Any
@@ -80,7 +81,7 @@ class Settings:
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            _check_type(f.name, getattr(self, f.name), str(f.type))
+            object.__setattr__(self, f.name, _check_type(f.name, getattr(self, f.name), str(f.type)))
         if self.method not in METHODS:
             raise CalibError(f"method = {self.method!r} is unknown; valid: {', '.join(METHODS)}")
         if not isinstance(self.options, dict):
@@ -106,21 +107,31 @@ class Settings:
         return dataclasses.asdict(self)
 
 
-_KINDS = {"float": (int, float), "int": (int,), "str": (str,), "dict": (dict,), "list": (list, tuple)}
+_KINDS = {"float": (numbers.Real,), "int": (numbers.Integral,), "str": (str,), "dict": (dict,), "list": (list, tuple)}
 
 
-def _check_type(name: str, value: Any, annotation: str) -> None:
-    """Refuse a value of the wrong type (from a TOML file or a config.json) by name."""
+def _check_type(name: str, value: Any, annotation: str) -> Any:
+    """Refuse a value of the wrong type (from a TOML file, a config.json or a script) by name.
+
+    Returns the value as plain Python (``np.int64(600)`` -> ``600``, ``np.float32`` -> float), so
+    the settings write to JSON and compare equal however the number was made.
+    """
     kinds = [k.strip() for k in annotation.split("|")]
     if value is None and "None" in kinds:
-        return
+        return None
     ok = tuple(t for k in kinds for t in _KINDS.get(k, ()))
-    if not ok or (isinstance(value, ok) and not isinstance(value, bool)):
-        if "float" in kinds and isinstance(value, (int, float)) and not isinstance(value, bool) \
-                and value != value:  # NaN
-            raise CalibError(f"{name} = nan is not a number")
-        return
-    raise CalibError(f"{name} = {value!r} must be of type {annotation}, not {type(value).__name__}")
+    if not ok:
+        return value
+    if isinstance(value, ok) and not isinstance(value, bool) and type(value).__name__ not in ("bool", "bool_"):
+        if "int" in kinds and isinstance(value, numbers.Integral):
+            return int(value)
+        if "float" in kinds and isinstance(value, numbers.Real):
+            v = float(value)
+            if v != v:  # NaN
+                raise CalibError(f"{name} = nan is not a number")
+            return v
+        return value
+    raise CalibError(f"{name} = {value!r:.60} must be of type {annotation}, not {type(value).__name__}")
 
 
 _PAPER_COMMON = dict(method="paper", mode="recompact", convention="paper", guess_convention="intrinsic",

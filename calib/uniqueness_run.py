@@ -12,7 +12,7 @@ from simulators.atomic import atomic_write_text
 
 from .errors import RunDirectoryError
 from .rundir import RunDirectory
-from .settings import LEGACY_DEFAULTS, settings_from_dict
+from .records import checked_result, read_json_object, stored_settings
 from .uniqueness import RATIOS, ScanResult, scan
 
 #: Warning codes a scan puts on a result (replaced when the run is scanned again).
@@ -30,16 +30,16 @@ def scan_run_directory(path: str | os.PathLike, *, engine: str = "linear", ratio
     Raises
     ------
     RunDirectoryError
-        ``path`` holds no finished calibration (no ``result.json``).
+        ``path`` holds no finished calibration (no ``result.json``), or its ``result.json`` /
+        ``config.json`` is not what stiffcal writes (:mod:`calib.records`).
     """
     rd = RunDirectory(path)
     cfg = rd.read_config()
     if not rd.result_file.exists():
         raise RunDirectoryError(f"{str(rd.path)!r} holds no finished calibration (no result.json); "
                                 "finish it with stiffcal calibrate --resume first")
-    result = json.loads(rd.result_file.read_text())
-    stored = cfg["settings"] if "version" in cfg else {**LEGACY_DEFAULTS, **cfg["settings"]}
-    s = settings_from_dict(stored, str(rd.config_file))
+    result = checked_result(read_json_object(rd.result_file, "result file"), str(rd.result_file))
+    s = stored_settings(cfg, str(rd.config_file))
     packing = (str(rd.packing_file) if rd.packing_file.exists() else s.packing) if s.mode == "retest" else None
     sr = scan(s, result["x"], packing, engine=engine, ratios=ratios, workers=workers, progress=progress)
     files = {"scan": str(rd.path / "scan.json"), "figure": str(rd.path / "scan.png")}
