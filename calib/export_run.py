@@ -11,7 +11,7 @@ import os
 from datetime import datetime, timezone
 
 from .errors import RunDirectoryError
-from .records import checked_result, read_json_object, stored_settings
+from .records import checked_result, read_json_object, stored_fields
 from .export import ContactModel
 
 
@@ -42,7 +42,7 @@ def model_from_run(run_dir: str | os.PathLike) -> ContactModel:
                                 f"{res.get('message', 'no message')}); its best point is no calibration: "
                                 f"continue it with stiffcal calibrate --resume {d}")
     kn, ks = float(res["x"]["kn"]), float(res["x"]["ks"])
-    s = stored_settings(cfg, cfg_file).as_dict() if cfg else {}
+    s = stored_fields(cfg, cfg_file)
     dim = int(s.get("dim", 2))
     info = _packing_info(d, s.get("packing"), s.get("stress"))
     if info.get("radius") is None and s.get("radius"):

@@ -106,6 +106,31 @@ def stored_settings(cfg: Any, source: str):
         raise RunDirectoryError(str(exc) if str(exc).startswith(source) else f"{source}: {exc}") from None
 
 
+def stored_fields(cfg: Any, source: str) -> dict:
+    """The ``settings`` object of a ``config.json``, each field it holds of its :class:`Settings` type.
+
+    Unlike :func:`stored_settings`, fields may be missing (a reader that needs a few of them,
+    such as ``stiffcal export``, takes defaults for the rest).
+
+    Raises
+    ------
+    RunDirectoryError
+        ``cfg`` is no object, ``settings`` no object, or a field has the wrong type.
+    """
+    from .settings import Settings, _check_type
+
+    if not isinstance(cfg, dict):
+        raise RunDirectoryError(f"{source} holds a JSON {_json_type(cfg)}, not a run configuration object")
+    stored = cfg.get("settings", {})
+    if not isinstance(stored, dict):
+        raise RunDirectoryError(f"{source}: 'settings' must be an object, got {_shown(stored)}")
+    fields = Settings.__dataclass_fields__
+    try:
+        return {k: (_check_type(k, v, str(fields[k].type)) if k in fields else v) for k, v in stored.items()}
+    except CalibError as exc:
+        raise RunDirectoryError(f"{source}: {exc}") from None
+
+
 def _json_type(value: Any) -> str:
     return {dict: "object", list: "array", str: "string", bool: "boolean", type(None): "null"}.get(
         type(value), "number")
