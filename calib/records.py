@@ -46,7 +46,8 @@ def checked_result(result: Any, source: str) -> dict:
     """``result`` (a ``result.json``) if its fields have the types stiffcal writes.
 
     Checked: ``x`` is an object with ``kn`` > 0 and ``ks`` >= 0 finite numbers; ``success`` (if
-    present) a boolean; ``warnings`` (if present) a list of objects whose ``code`` is text.
+    present) a boolean; ``convention``, ``message``, ``status_name`` (if present) text;
+    ``warnings`` (if present) a list of objects whose ``code`` is text.
 
     Raises
     ------
@@ -65,6 +66,9 @@ def checked_result(result: Any, source: str) -> dict:
         if not ok:
             raise RunDirectoryError(f"{source}: x.{key} = {_shown(v)} must be a number in "
                                     f"{'[0, inf)' if allow_zero else '(0, inf)'} N/m")
+    for key in ("convention", "message", "status_name"):
+        if result.get(key) is not None and not isinstance(result[key], str):
+            raise RunDirectoryError(f"{source}: '{key}' = {_shown(result[key])} must be text")
     if "success" in result and not isinstance(result["success"], bool):
         raise RunDirectoryError(f"{source}: 'success' = {_shown(result['success'])} must be true or false")
     warnings = result.get("warnings", [])
@@ -137,5 +141,7 @@ def _json_type(value: Any) -> str:
 
 
 def _shown(value: Any) -> str:
+    if value is None:
+        return "null"
     text = json.dumps(value, default=str)
     return f"{_json_type(value)} {text[:40]}{'...' if len(text) > 40 else ''}"
