@@ -31,12 +31,13 @@ The iteration:
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..contacts import box_overlaps, overlapping_pairs
-from ..errors import ConvergenceError
+from ..errors import ConvergenceError, RunError
 from ..packing import Packing
 from .assembly import n_dofs, nrot_of
 from .blocks import assemble_blocks, contact_strain_rates
@@ -234,6 +235,11 @@ def reequilibrate(packing: Packing, kn: float, ks: float, kw: float, stress: flo
     if net0.m:
         dmean = float(np.mean(net0.fn)) * (1.0 / kn - 1.0 / packing.material.kn)
         e = -dmean / float(np.mean(net0.distance))
+        if not (math.isfinite(e) and e > -0.5):
+            # the overlaps the same forces need at this Kn exceed a particle radius on average
+            raise RunError(f"at Kn = {kn:g} N/m the packing's contact forces need a mean overlap of {dmean:.3g} m, "
+                           f"more than half the mean branch length {float(np.mean(net0.distance)):.3g} m: contacts this "
+                           "soft hold no packing at this stress (raise Kn or lower the stress)")
         c = box.mean(axis=1)
         x = c + (x - c) * (1.0 + e)
         box = c[:, None] + (box - c[:, None]) * (1.0 + e)

@@ -171,6 +171,9 @@ def held_by_contacts(net: ContactNetwork, kn: float, ks: float, kw: float,
         basis, floating = rotation_basis(net, near, ks, None if len(rows) == N else rows)
         K = _local_blocks(net, near, walls, kn, ks, kw, basis, floating, geometric, kmax,
                           None if len(rows) == N else rows)
+        if not np.all(np.isfinite(K)):  # eigvalsh would fail with a LinAlgError
+            raise RunError(f"the contact stiffness blocks overflow float64 at Kn = {kn:g} N/m, Ks = {ks:g} N/m "
+                           f"(kw = {kw:g} N/m): stiffnesses this large have no finite response")
         bad = rows[np.linalg.eigvalsh(K)[:, 0] < scale]
         if not len(bad):
             return keep, rounds
