@@ -91,8 +91,8 @@ class Simulator(abc.ABC):
                   progress: ProgressFn | None = None) -> dict[str, TestResult]:
         """Run ``tests`` on ``packing``, each from the packing's own state.
 
-        Every request is checked before any work (packing type, dimension, memory, a confining
-        stress > 0, no coincident centres, each test, the parameter record). The engine is called once for all the tests, so it may share work
+        Every request is checked before any work (packing type, dimension, memory, no coincident
+        centres, each test, the parameter record). The engine is called once for all the tests, so it may share work
         between them.
 
         Returns
@@ -106,11 +106,6 @@ class Simulator(abc.ABC):
             raise SetupError(f"params must be a TestParams, got {type(params).__name__}")
         self.check_dim(packing.dim)
         self.check_memory(packing.n, packing.dim)
-        confining = packing.stress if params.stress is None else params.stress
-        if not confining > 0:
-            raise SetupError(f"stress = {confining!r}: a test needs a confining stress in (0, inf) Pa; "
-                             + ("pass one (the packing's own stress is 0, unknown)" if params.stress is None
-                                else "the walls cannot hold a packing at 0 Pa"))
         check_centres_apart(packing.positions, packing.radii)
         wanted = tuple(self.check_test(t) for t in tests)
         if not wanted:

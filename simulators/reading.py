@@ -24,7 +24,9 @@ from typing import Any, BinaryIO
 from .errors import SetupError
 from .resources import check_memory
 
-#: Memory a text reader keeps per byte of file (Python line strings, token lists and floats), bytes.
+#: Memory a text reader may keep per byte of file (Python line strings, token lists, floats),
+#: bytes: a bound. Measured (tracemalloc peak of ``load_packing``, 40 000 discs): 5.5 for
+#: ``x y r`` text (2.3 MB), 11.7 for a LAMMPS data file (3.6 MB, its per-atom dicts).
 TEXT_EXPANSION = 24.0
 
 _KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISSOCK, "a socket"),

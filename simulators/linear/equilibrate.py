@@ -235,10 +235,11 @@ def reequilibrate(packing: Packing, kn: float, ks: float, kw: float, stress: flo
     if net0.m:
         dmean = float(np.mean(net0.fn)) * (1.0 / kn - 1.0 / packing.material.kn)
         e = -dmean / float(np.mean(net0.distance))
-        if not (math.isfinite(e) and e > -0.5):
-            # the overlaps the same forces need at this Kn exceed a particle radius on average
+        if not (math.isfinite(e) and e > -0.9):
+            # the overlaps the same forces need at this Kn are nearly the centre distances: the start
+            # would shrink the packing to a tenth of its size or less (or invert it)
             raise RunError(f"at Kn = {kn:g} N/m the packing's contact forces need a mean overlap of {dmean:.3g} m, "
-                           f"more than half the mean branch length {float(np.mean(net0.distance)):.3g} m: contacts this "
+                           f"over 90% of the mean branch length {float(np.mean(net0.distance)):.3g} m: contacts this "
                            "soft hold no packing at this stress (raise Kn or lower the stress)")
         c = box.mean(axis=1)
         x = c + (x - c) * (1.0 + e)

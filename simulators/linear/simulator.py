@@ -175,6 +175,11 @@ class LinearResponse(Simulator):
         t0 = time.perf_counter()
         kw = params.kn if params.wall_kn is None else params.wall_kn
         confining = packing.stress if params.stress is None else params.stress
+        if not confining > 0:  # the response is linearised about the prestressed state
+            raise SetupError(f"stress = {confining!r}: the linear engine needs a confining stress in (0, inf) Pa "
+                             "(it linearises about the prestressed state); "
+                             + ("the packing's own stress is 0 (unknown): pass one" if params.stress is None
+                                else "a DEM engine (numba, pymunk, lammps) can test at 0 Pa"))
         work, net, asm, scale, reeq = _prepare(packing, params, kw, terms.geometric, mode)
         unknowns = asm.system.Kpp.shape[0]
         workers = side_by_side_workers(len(tests), unknowns, parallel)

@@ -244,12 +244,12 @@ def test_negative_atom_counts_name_the_line(tmp_path, text, message):
 
 
 # ----------------------------------------------------------------------------- before a test runs
-def test_a_test_at_zero_confining_stress_is_refused_before_any_work():
+def test_the_linear_engine_refuses_zero_confining_stress_before_any_work():
     from simulators.registry import get_simulator
 
     sim = get_simulator("linear")
     p = _lattice()
-    with pytest.raises(SetupError, match="a test needs a confining stress in"):
+    with pytest.raises(SetupError, match="the linear engine needs a confining stress in"):
         sim.run_tests(p, ["constant_stress"], TestParams(kn=1e8, ks=5e7, stress=0.0))
     with pytest.raises(SetupError, match="the packing's own stress is 0"):
         sim.run_tests(p.replace(stress=0.0), ["constant_stress"], TestParams(kn=1e8, ks=5e7))

@@ -25,8 +25,8 @@ def test_absurd_timestep_is_a_blow_up_with_the_lammps_message(packing2d):
 
 def test_particles_on_top_of_each_other_are_reported(packing2d):
     x = packing2d.positions.copy()
-    x[1] = x[0]  # zero distance: LAMMPS's contact normal is NaN
-    with pytest.raises(LammpsBlowUpError, match="Non-numeric|Lost atoms|left the walls"):
+    x[1] = x[0]  # zero distance: LAMMPS's contact normal would be NaN; refused before LAMMPS starts
+    with pytest.raises(SetupError, match="particles 0 and 1 have the same centre"):
         LammpsDEM().run_test(packing2d.replace(positions=x), "fixed_lateral", TestParams())
 
 
