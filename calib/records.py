@@ -35,8 +35,8 @@ def read_json_object(path: str | os.PathLike, what: str) -> dict:
     text = read_text(p, what, error=RunDirectoryError)
     try:
         data = json.loads(text)
-    except ValueError as exc:
-        raise RunDirectoryError(f"{what} {p!r} is not valid JSON ({exc})") from None
+    except (ValueError, RecursionError) as exc:  # RecursionError: nesting deeper than the parser goes
+        raise RunDirectoryError(f"{what} {p!r} is not valid JSON ({type(exc).__name__}: {str(exc)[:80]})") from None
     if not isinstance(data, dict):
         raise RunDirectoryError(f"{what} {p!r} holds a JSON {_json_type(data)}, not the object stiffcal writes")
     return data

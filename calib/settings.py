@@ -210,8 +210,8 @@ def load_config(path: str) -> dict:
     text = read_text(path, "config file", error=CalibError)
     try:
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise CalibError(f"config file {path!r} cannot be read as TOML: {exc}") from None
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:  # RecursionError: arrays nested too deep
+        raise CalibError(f"config file {path!r} cannot be read as TOML: {str(exc)[:120]}") from None
     known = set(Settings.__dataclass_fields__) | {"case", "seeds", "workers"}  # seeds, workers: an ensemble
     unknown = sorted(set(data) - known)
     if unknown:

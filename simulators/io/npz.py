@@ -116,8 +116,8 @@ def _meta(value) -> dict:
         raise SetupError(f"'meta' must be JSON text, got an array of shape {arr.shape} and dtype {arr.dtype}")
     try:
         meta = json.loads(str(arr))
-    except ValueError as exc:
-        raise SetupError(f"'meta' is not valid JSON ({exc})") from None
+    except (ValueError, RecursionError) as exc:  # RecursionError: nesting deeper than the parser goes
+        raise SetupError(f"'meta' is not valid JSON ({type(exc).__name__}: {str(exc)[:80]})") from None
     if not isinstance(meta, dict):
         raise SetupError(f"'meta' must be a JSON object, got {type(meta).__name__} {json.dumps(meta)[:40]}")
     return meta

@@ -41,6 +41,7 @@ TOML_BAD = {
     "E nan": (b"E = nan\n", "E = nan is not a number"),
     "options list": (b"options = [1]\n", "options = \\[1\\] must be of type dict"),
     "unknown": (b"material = 'steel'\n", "unknown settings: material"),
+    "nested too deep": (b"a = " + b"[" * 100000, "cannot be read as TOML: maximum recursion depth"),
 }
 
 
@@ -82,6 +83,7 @@ def test_numpy_numbers_are_valid_settings():
     ('"x"', "holds a JSON string"),
     ("null", "holds a JSON null"),
     ("{", "is not valid JSON"),
+    ("[" * 100000, r"is not valid JSON \(RecursionError"),
 ])
 def test_records_of_the_wrong_json_type(tmp_path, text, message):
     f = tmp_path / "result.json"

@@ -99,6 +99,7 @@ NPZ_BAD = {
     "meta a list": (dict(meta=np.array(json.dumps([1, 2]))), "'meta' must be a JSON object, got list"),
     "meta an int": (dict(meta=np.array("5")), "'meta' must be a JSON object, got int"),
     "meta an array": (dict(meta=np.arange(3)), "'meta' must be JSON text"),
+    "meta nested too deep": (dict(meta=np.array("[" * 100000)), r"'meta' is not valid JSON \(RecursionError"),
     "material strings": (dict(material=np.array(list("abcdef"))), "material must hold real numbers, got text"),
     "material 3 values": (dict(material=np.ones(3)), "'material' has 3 values; expected 6"),
     "stress an array": (dict(stress=np.arange(4.0)), "'stress' holds 4 values; expected one number"),
