@@ -114,7 +114,9 @@ def _check_type(name: str, value: Any, annotation: str) -> Any:
     """Refuse a value of the wrong type (from a TOML file, a config.json or a script) by name.
 
     Returns the value as plain Python (``np.int64(600)`` -> ``600``, ``np.float32`` -> float), so
-    the settings write to JSON and compare equal however the number was made.
+    the settings write to JSON and compare equal however the number was made. A Python ``int`` in
+    a float field stays an ``int``: the stored settings (and their hash in a run directory) are
+    what they always were.
     """
     kinds = [k.strip() for k in annotation.split("|")]
     if value is None and "None" in kinds:
@@ -123,9 +125,9 @@ def _check_type(name: str, value: Any, annotation: str) -> Any:
     if not ok:
         return value
     if isinstance(value, ok) and not isinstance(value, bool) and type(value).__name__ not in ("bool", "bool_"):
-        if "int" in kinds and isinstance(value, numbers.Integral):
+        if isinstance(value, numbers.Integral):
             return int(value)
-        if "float" in kinds and isinstance(value, numbers.Real):
+        if isinstance(value, numbers.Real):
             v = float(value)
             if v != v:  # NaN
                 raise CalibError(f"{name} = nan is not a number")
