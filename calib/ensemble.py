@@ -36,11 +36,13 @@ from pathlib import Path
 import numpy as np
 
 from simulators.atomic import atomic_write_text
+from simulators.errors import SetupError
 
 from .calibrate import Prepared, choose_surrogate, make_spec, make_target, make_test_params
 from .ensemble_jobs import EnsembleEvaluator, PointJob, Pool, SeedJob, calibrate_seed
 from .errors import CalibError, RunDirectoryError
 from .methods import METHODS
+from .records import read_json_object
 from .result import CalibrationResult, Status
 from .rundir import RunDirectory, settings_sha256
 from .settings import Settings, settings_from_dict
@@ -132,11 +134,16 @@ def _config(s: Settings, seeds: list[int], case: str | None) -> dict:
 def read_config(path: str | os.PathLike) -> tuple[Settings, list[int], str | None]:
     """The settings, seeds and case of the ensemble in ``path`` (for ``--resume``)."""
     f = Path(path) / CONFIG_FILE
+    cfg = read_json_object(f, "ensemble config")
+    if not isinstance(cfg.get("settings"), dict) or "seeds" not in cfg:
+        raise RunDirectoryError(f"the ensemble config {str(f)!r} holds no 'settings' object and 'seeds'; it was "
+                                "not written by stiffcal calibrate --seeds")
     try:
-        cfg = json.loads(f.read_text())
         s, seeds = settings_from_dict(cfg["settings"], str(f)), parse_seeds(cfg["seeds"])
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+    except (CalibError, SetupError) as exc:
         raise RunDirectoryError(f"cannot read the ensemble config {str(f)!r}: {exc}") from None
+    if cfg.get("case") is not None and not isinstance(cfg["case"], str):
+        raise RunDirectoryError(f"the ensemble config {str(f)!r}: case = {cfg['case']!r} must be a preset name")
     if settings_sha256({"settings": s.as_dict(), "seeds": seeds}) != cfg.get("settings_sha256"):
         raise RunDirectoryError(f"{str(f)!r} was edited after the ensemble started (its hash changed); "
                                 "start a new ensemble with -o")
@@ -152,9 +159,10 @@ def _open(out: Path, cfg: dict) -> None:
     """Create the ensemble directory, or check that it holds this very ensemble."""
     f = out / CONFIG_FILE
     if f.exists():
-        old = json.loads(f.read_text())
+        old = read_json_object(f, "ensemble config")
         if old.get("settings_sha256") != cfg["settings_sha256"]:
-            changed = sorted(k for k, v in cfg["settings"].items() if old.get("settings", {}).get(k) != v)
+            stored = old.get("settings") if isinstance(old.get("settings"), dict) else {}
+            changed = sorted(k for k, v in cfg["settings"].items() if stored.get(k) != v)
             if old.get("seeds") != cfg["seeds"]:
                 changed.append("seeds")
             raise RunDirectoryError(f"{str(out)!r} holds an ensemble with other settings ({', '.join(changed)} "

@@ -192,3 +192,25 @@ def test_the_records_roundtrip_a_real_result_json(tmp_path):
     res = {"x": {"kn": 1e8, "ks": 4e7}, "success": True, "warnings": [{"code": "a", "message": "m"}]}
     (tmp_path / "result.json").write_text(json.dumps(res))
     assert checked_result(read_json_object(tmp_path / "result.json", "result file"), "r") == res
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[1]", "holds a JSON array"),
+    ("{", "is not valid JSON"),
+    ('{"settings": [], "seeds": [1, 2]}', "holds no 'settings' object and 'seeds'"),
+    ('{"settings": {"dim": "abc"}, "seeds": [1, 2]}', "cannot read the ensemble config"),
+])
+def test_ensemble_configs_of_the_wrong_type(tmp_path, text, message):
+    from calib.ensemble import CONFIG_FILE, read_config
+
+    (tmp_path / CONFIG_FILE).write_text(text)
+    with pytest.raises(RunDirectoryError, match=message):
+        read_config(tmp_path)
+
+
+def test_an_ensemble_config_that_is_a_fifo_is_refused(tmp_path):
+    from calib.ensemble import CONFIG_FILE, read_config
+
+    os.mkfifo(tmp_path / CONFIG_FILE)
+    with pytest.raises(RunDirectoryError, match="is a FIFO"):
+        read_config(tmp_path)
