@@ -122,7 +122,8 @@ def overlapping_pairs(positions: np.ndarray, radii: np.ndarray) -> tuple[np.ndar
 MIN_CENTRE_SEPARATION = 1e-6
 
 
-def coincident_centres(positions: np.ndarray, radii: np.ndarray) -> tuple[int, int, float] | None:
+def coincident_centres(positions: np.ndarray, radii: np.ndarray, tree: cKDTree | None = None
+                       ) -> tuple[int, int, float] | None:
     """The first pair of (nearly) coincident particles, or None.
 
     A pair ``(i, j)`` is reported when ``|x_j - x_i| < MIN_CENTRE_SEPARATION * r_i`` (the larger
@@ -136,6 +137,8 @@ def coincident_centres(positions: np.ndarray, radii: np.ndarray) -> tuple[int, i
         Finite centres, m.
     radii : ndarray, shape (N,)
         Positive radii, m.
+    tree : cKDTree, optional
+        A tree of ``positions`` already built.
 
     Returns
     -------
@@ -153,7 +156,7 @@ def coincident_centres(positions: np.ndarray, radii: np.ndarray) -> tuple[int, i
         k = int(np.argmax(same))
         a, b = sorted((int(order[k]), int(order[k + 1])))
         return a, b, 0.0
-    dist, idx = cKDTree(x).query(x, k=2)
+    dist, idx = (cKDTree(x) if tree is None else tree).query(x, k=2)
     close = dist[:, 1] < MIN_CENTRE_SEPARATION * r
     if not close.any():
         return None
@@ -163,12 +166,31 @@ def coincident_centres(positions: np.ndarray, radii: np.ndarray) -> tuple[int, i
 
 
 def check_centres_apart(positions: np.ndarray, radii: np.ndarray, where: str = "the packing") -> None:
-    """Raise :class:`SetupError` if :func:`coincident_centres` finds a pair (message names both)."""
-    hit = coincident_centres(positions, radii)
+    """The geometry every engine needs before it starts: no coincident centres
+    (:func:`coincident_centres`), and the neighbour pairs within twice the largest radius fit in
+    memory (:func:`simulators.resources.check_pair_memory`; a contact search lists them).
+
+    Raises
+    ------
+    SetupError
+        Naming both particles, or the pair count and the memory it needs.
+    """
+    x = np.asarray(positions, np.float64)
+    r = np.asarray(radii, np.float64)
+    if len(r) < 2:
+        return
+    order = np.lexsort(x.T[::-1])
+    if np.any(np.all(x[order[1:]] == x[order[:-1]], axis=1)):  # before a tree: duplicates make it slow
+        hit = coincident_centres(x, r)
+    else:
+        tree = cKDTree(x)
+        hit = coincident_centres(x, r, tree)
+        if hit is None:
+            check_pair_memory(tree, 2.0 * float(r.max()), f"{where}: the contact search")
     if hit is not None:
         i, j, d = hit
         raise SetupError(f"{where}: particles {i} and {j} have {'the same centre' if d == 0 else f'centres {d:.3g} m apart'}"
-                         f" (radii {float(radii[i]):.6g}, {float(radii[j]):.6g} m): coincident or nearly coincident "
+                         f" (radii {float(r[i]):.6g}, {float(r[j]):.6g} m): coincident or nearly coincident "
                          f"particles (centres closer than {MIN_CENTRE_SEPARATION:g} times the larger radius) are not a packing")
 
 

@@ -54,8 +54,10 @@ def test_a_fifo_is_refused_at_once_by_every_reader(tmp_path):
 
 @pytest.mark.parametrize("device", ["/dev/zero", "/dev/urandom", "/dev/null"])
 def test_devices_are_refused_not_read_until_memory_runs_out(device):
-    if not os.path.exists(device):
-        pytest.skip(f"no {device}")
+    import stat
+
+    if not (os.path.exists(device) and stat.S_ISCHR(os.stat(device).st_mode)):
+        pytest.skip(f"{device} is not a character device on this machine")
     with pytest.raises(PackingFileError, match="is a character device, not a regular file"):
         load_packing(device)
 
@@ -264,3 +266,17 @@ def test_coincident_centres_are_refused_before_an_engine_sees_them():
     x[5] = x[6]
     with pytest.raises(SetupError, match="particles 5 and 6 have the same centre"):
         get_simulator("linear").run_tests(p.replace(positions=x), ["constant_stress"], TestParams(kn=1e8, ks=5e7))
+
+
+def test_an_engine_refuses_a_packing_whose_contact_search_would_not_fit_in_memory():
+    """A 1000 x 1000 grid of centres 2e-4 m apart (none coincident) with radius 0.5 m: every pair
+    is a neighbour (5e11 pairs, 48 TB); refused before any engine lists them."""
+    from simulators.registry import get_simulator
+
+    n = 10**6
+    g = 0.9 + 2e-4 * np.arange(1000)
+    x = np.column_stack([np.repeat(g, 1000), np.tile(g, 1000)])
+    p = Packing(positions=x, radii=np.full(n, 0.5), box=[[0, 2], [0, 2]], material=Material(kn=1e8, ks=5e7),
+                stress=1e5)
+    with pytest.raises(SetupError, match="the contact search: 499999500000 neighbour pairs among 1000000 particles"):
+        get_simulator("numba").run_tests(p, ["constant_stress"], TestParams(kn=1e8, ks=5e7))
