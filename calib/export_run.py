@@ -7,11 +7,11 @@ the run's ``packing.npz``) the median radius, radius range, density and walls.
 
 from __future__ import annotations
 
-import json
 import os
 from datetime import datetime, timezone
 
 from .errors import RunDirectoryError
+from .records import checked_result, read_json_object, stored_settings
 from .export import ContactModel
 
 
@@ -38,23 +38,14 @@ def model_from_run(run_dir: str | os.PathLike) -> ContactModel:
     if not os.path.exists(cfg_file):
         raise RunDirectoryError(f"{d!r} has result.json but no config.json: the run's dimension, friction, damping "
                                 "and target are unknown, and an export would guess them; restore config.json")
-    res = _read_json(res_file)
-    if not isinstance(res, dict):
-        raise RunDirectoryError(f"{res_file!r} holds {type(res).__name__}, not a calibration result")
+    res = checked_result(read_json_object(res_file, "result file"), res_file)
     if not res.get("success"):
         raise RunDirectoryError(f"the run in {d!r} did not converge (status {res.get('status')}: "
                                 f"{res.get('message', 'no message')}); its best point is no calibration: "
                                 f"continue it with stiffcal calibrate --resume {d}")
-    try:
-        kn, ks = float(res["x"]["kn"]), float(res["x"]["ks"])
-    except (KeyError, TypeError, ValueError):
-        raise RunDirectoryError(f"{res_file!r} has no x.kn and x.ks") from None
-    from .rundir import RunDirectory
-    from .settings import LEGACY_DEFAULTS, settings_from_dict
-
-    cfg = RunDirectory(d).read_config()
-    stored = cfg["settings"] if "version" in cfg else {**LEGACY_DEFAULTS, **cfg["settings"]}
-    st = settings_from_dict(stored, cfg_file)  # every setting the model states, none guessed
+    kn, ks = float(res["x"]["kn"]), float(res["x"]["ks"])
+    # every setting the model states, none guessed (a missing or mistyped one is named)
+    st = stored_settings(read_json_object(cfg_file, "config file"), cfg_file)
     dim = st.dim
     info = _packing_info(d, st.packing, st.stress, st.box)
     if info.get("radius") is None and st.radius:
@@ -66,14 +57,6 @@ def model_from_run(run_dir: str | os.PathLike) -> ContactModel:
                         dim=dim, E=st.E, nu=st.nu,
                         convention=conv or (st.convention if dim == 2 else "3d"),
                         date=mtime.strftime("%Y-%m-%d %H:%M UTC"), source=os.path.abspath(d), **info)
-
-
-def _read_json(path: str) -> dict:
-    try:
-        with open(path, encoding="utf-8") as fh:
-            return json.load(fh)
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise RunDirectoryError(f"cannot read {path!r}: {exc}") from None
 
 
 def _packing_info(run_dir: str, given: str | None, stress: float | None, box=None) -> dict:

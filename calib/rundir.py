@@ -223,10 +223,15 @@ class RunDirectory:
         """The config of an existing run (not yet checked against its inputs)."""
         if not self.config_file.exists():
             raise RunDirectoryError(f"{str(self.path)!r} is not a stiffcal run directory (no config.json)")
-        try:
-            cfg = json.loads(self.config_file.read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise RunDirectoryError(f"cannot read {str(self.config_file)!r}: {exc}") from None
+        from .records import read_json_object
+
+        try:  # a regular file of bounded size (a FIFO would block), any nesting depth refused by name
+            cfg = read_json_object(self.config_file, "config file")
+        except RunDirectoryError as exc:
+            if "not a JSON object" in str(exc) or "holds a JSON" in str(exc):
+                raise RunDirectoryError(f"{str(self.config_file)!r} holds no 'settings' object; it was not "
+                                        "written by stiffcal calibrate") from None
+            raise
         if not isinstance(cfg, dict) or not isinstance(cfg.get("settings"), dict):
             raise RunDirectoryError(f"{str(self.config_file)!r} holds no 'settings' object; it was not "
                                     "written by stiffcal calibrate")
@@ -291,9 +296,12 @@ class RunDirectory:
         """Evaluations recorded so far, in order; a torn last row is dropped from the file (and said)."""
         if not self.history_file.exists():
             return []
-        try:
-            text = self.history_file.read_text()
-        except (OSError, UnicodeDecodeError) as exc:
+        from simulators.errors import SetupError
+        from simulators.reading import read_text
+
+        try:  # a regular file of bounded size (a FIFO would block)
+            text = read_text(self.history_file, "history")
+        except (OSError, UnicodeDecodeError, SetupError) as exc:
             raise RunDirectoryError(f"cannot read history {str(self.history_file)!r}: {exc}") from None
         lines = text.splitlines(keepends=True)
         header = lines[0].rstrip("\r\n").split(",") if lines else list(FILE_COLUMNS)

@@ -8,6 +8,7 @@ the paper's alpha, eta and beta; ``default`` is a small 2D case that runs in wel
 from __future__ import annotations
 
 import dataclasses
+import numbers
 import tomllib
 from dataclasses import dataclass, field
 from typing import Any
@@ -81,7 +82,7 @@ class Settings:
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            _check_type(f.name, getattr(self, f.name), str(f.type))
+            object.__setattr__(self, f.name, _check_type(f.name, getattr(self, f.name), str(f.type)))
         if self.method not in METHODS:
             raise CalibError(f"method = {self.method!r} is unknown; valid: {', '.join(METHODS)}")
         for m in METHODS.values():  # every method's own settings, whichever runs (they are stored)
@@ -110,21 +111,33 @@ class Settings:
         return dataclasses.asdict(self)
 
 
-_KINDS = {"float": (int, float), "int": (int,), "str": (str,), "dict": (dict,), "list": (list, tuple)}
+_KINDS = {"float": (numbers.Real,), "int": (numbers.Integral,), "str": (str,), "dict": (dict,), "list": (list, tuple)}
 
 
-def _check_type(name: str, value: Any, annotation: str) -> None:
-    """Refuse a value of the wrong type (from a TOML file or a config.json) by name."""
+def _check_type(name: str, value: Any, annotation: str) -> Any:
+    """Refuse a value of the wrong type (from a TOML file, a config.json or a script) by name.
+
+    Returns the value as plain Python (``np.int64(600)`` -> ``600``, ``np.float32`` -> float), so
+    the settings write to JSON and compare equal however the number was made. A Python ``int`` in
+    a float field stays an ``int``: the stored settings (and their hash in a run directory) are
+    what they always were.
+    """
     kinds = [k.strip() for k in annotation.split("|")]
     if value is None and "None" in kinds:
-        return
+        return None
     ok = tuple(t for k in kinds for t in _KINDS.get(k, ()))
-    if not ok or (isinstance(value, ok) and not isinstance(value, bool)):
-        if "float" in kinds and isinstance(value, (int, float)) and not isinstance(value, bool) \
-                and value != value:  # NaN
-            raise CalibError(f"{name} = nan is not a number")
-        return
-    raise CalibError(f"{name} = {value!r} must be of type {annotation}, not {type(value).__name__}")
+    if not ok:
+        return value
+    if isinstance(value, ok) and not isinstance(value, bool) and type(value).__name__ not in ("bool", "bool_"):
+        if isinstance(value, numbers.Integral):
+            return int(value)
+        if isinstance(value, numbers.Real):
+            v = float(value)
+            if v != v:  # NaN
+                raise CalibError(f"{name} = nan is not a number")
+            return v
+        return value
+    raise CalibError(f"{name} = {value!r:.60} must be of type {annotation}, not {type(value).__name__}")
 
 
 _PAPER_COMMON = dict(method="paper", mode="recompact", convention="paper", guess_convention="intrinsic",
@@ -194,17 +207,51 @@ def settings_from_dict(data: dict, source: str) -> Settings:
 
 def load_config(path: str) -> dict:
     """Read a TOML file of settings (same names as :class:`Settings`; a ``case`` key selects a preset,
-    ``seeds`` and ``workers`` make it an ensemble, :mod:`calib.ensemble`)."""
+    ``seeds`` and ``workers`` make it an ensemble, :mod:`calib.ensemble`).
+
+    The file is read through :func:`simulators.reading.read_text` (a regular file, never blocking,
+    size-bounded, UTF-8) and every value is checked for its type here, so a wrong type is one
+    line naming the key, never an exception from deeper down.
+
+    Raises
+    ------
+    CalibError
+        Missing, not a regular file, not UTF-8 (binary, UTF-16), not TOML, an unknown key or a
+        value of the wrong type.
+    """
+    from simulators.reading import read_text
+
+    text = read_text(path, "config file", error=CalibError)
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise CalibError(f"config file {path!r} does not exist") from None
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise CalibError(f"config file {path!r} cannot be read as TOML: {exc}") from None
+        data = tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:  # RecursionError: arrays nested too deep
+        raise CalibError(f"config file {path!r} cannot be read as TOML: {str(exc)[:120]}") from None
     known = set(Settings.__dataclass_fields__) | {"case", "seeds", "workers"}  # seeds, workers: an ensemble
     unknown = sorted(set(data) - known)
     if unknown:
         raise CalibError(f"config file {path!r} has unknown settings: {', '.join(unknown)}; "
                          f"valid: {', '.join(sorted(known))}")
+    try:
+        for name, value in data.items():
+            if name in Settings.__dataclass_fields__:
+                _check_type(name, value, str(Settings.__dataclass_fields__[name].type))
+        _check_config_keys(data)
+    except CalibError as exc:
+        raise CalibError(f"config file {path!r}: {exc}") from None
     return data
+
+
+def _check_config_keys(data: dict) -> None:
+    """Types of the keys of a config file that are not :class:`Settings` fields."""
+    if "case" in data and not isinstance(data["case"], str):
+        raise CalibError(f"case = {data['case']!r} must be a preset name (text), one of {', '.join(PRESETS)}")
+    if "workers" in data:
+        w = data["workers"]
+        if isinstance(w, bool) or not isinstance(w, int) or w < 1:
+            raise CalibError(f"workers = {w!r} must be an integer >= 1 (parallel processes)")
+    if "seeds" in data:
+        v = data["seeds"]
+        ok = (isinstance(v, str) or (isinstance(v, int) and not isinstance(v, bool))
+              or (isinstance(v, list) and all(isinstance(k, int) and not isinstance(k, bool) for k in v)))
+        if not ok:
+            raise CalibError(f"seeds = {v!r} must be seeds like \"1-8\" or \"1,3,5\", or a list of integers")

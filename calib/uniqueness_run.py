@@ -12,7 +12,7 @@ from simulators.atomic import atomic_write_text
 
 from .errors import RunDirectoryError
 from .rundir import RunDirectory
-from .settings import LEGACY_DEFAULTS, settings_from_dict
+from .records import checked_result, read_json_object, stored_settings
 from .uniqueness import RATIOS, ScanResult, scan
 
 #: Warning codes a scan puts on a result (replaced when the run is scanned again).
@@ -33,7 +33,9 @@ def scan_run_directory(path: str | os.PathLike, *, engine: str = "linear", ratio
     Raises
     ------
     RunDirectoryError
-        ``path`` holds no finished calibration (no ``result.json``), or another process writes it.
+        ``path`` holds no finished calibration (no ``result.json``), its ``result.json`` /
+        ``config.json`` is not what stiffcal writes (:mod:`calib.records`), or another process
+        writes it.
     """
     rd = rundir if rundir is not None else RunDirectory(path)
     mine = rundir is None
@@ -52,9 +54,8 @@ def scan_run_directory(path: str | os.PathLike, *, engine: str = "linear", ratio
 
 
 def _scan_locked(rd: RunDirectory, cfg: dict, engine, ratios, workers, progress) -> tuple[ScanResult, dict]:
-    result = read_result(rd)
-    stored = cfg["settings"] if "version" in cfg else {**LEGACY_DEFAULTS, **cfg["settings"]}
-    s = settings_from_dict(stored, str(rd.config_file))
+    result = checked_result(read_json_object(rd.result_file, "result file"), str(rd.result_file))
+    s = stored_settings(cfg, str(rd.config_file))
     packing = (str(rd.packing_file) if rd.packing_file.exists() else s.packing) if s.mode == "retest" else None
     sr = scan(s, result["x"], packing, engine=engine, ratios=ratios, workers=workers, progress=progress)
     files = {"scan": str(rd.path / "scan.json"), "figure": str(rd.path / "scan.png")}
@@ -67,25 +68,6 @@ def _scan_locked(rd: RunDirectory, cfg: dict, engine, ratios, workers, progress)
                       "returned": sr.returned, "file": files["scan"]}
     rd.write_result(result)
     return sr, files
-
-
-def read_result(rd: RunDirectory) -> dict:
-    """``result.json`` of a finished run, checked to hold a result (``x.kn``, ``x.ks``)."""
-    try:
-        result = json.loads(rd.result_file.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise RunDirectoryError(f"cannot read {str(rd.result_file)!r}: {exc}") from None
-    x = result.get("x") if isinstance(result, dict) else None
-    try:
-        ok = isinstance(x, dict) and all(float(x[k]) > 0 for k in ("kn", "ks"))
-    except (KeyError, TypeError, ValueError):
-        ok = False
-    if not ok:
-        raise RunDirectoryError(f"{str(rd.result_file)!r} holds no result with positive x.kn and x.ks; it was "
-                                "not written by stiffcal calibrate")
-    if not isinstance(result.get("warnings", []), list):
-        raise RunDirectoryError(f"{str(rd.result_file)!r}: warnings = {result['warnings']!r} is not a list")
-    return result
 
 
 def _clean(o):

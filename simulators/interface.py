@@ -22,6 +22,7 @@ import dataclasses
 import time
 from typing import ClassVar, Iterable
 
+from .contacts import check_centres_apart
 from .errors import SetupError, UnsupportedError
 from .labtests import LabTest, lab_test
 from .packing import Packing
@@ -90,8 +91,8 @@ class Simulator(abc.ABC):
                   progress: ProgressFn | None = None) -> dict[str, TestResult]:
         """Run ``tests`` on ``packing``, each from the packing's own state.
 
-        Every request is checked before any work (packing type, dimension, each test, the
-        parameter record). The engine is called once for all the tests, so it may share work
+        Every request is checked before any work (packing type, dimension, memory, no coincident
+        centres, each test, the parameter record). The engine is called once for all the tests, so it may share work
         between them.
 
         Returns
@@ -105,6 +106,7 @@ class Simulator(abc.ABC):
             raise SetupError(f"params must be a TestParams, got {type(params).__name__}")
         self.check_dim(packing.dim)
         self.check_memory(packing.n, packing.dim)
+        check_centres_apart(packing.positions, packing.radii)
         wanted = tuple(self.check_test(t) for t in tests)
         if not wanted:
             raise SetupError("tests is empty; ask for at least one test")
