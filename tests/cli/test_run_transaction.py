@@ -318,6 +318,10 @@ def test_a_read_only_folder_is_refused_in_one_line_before_any_work(readonly, fin
     (("pack", "--n", "50", "--max-steps", "0", "-o", "{tmp}/q.npz"), "max_steps = 0"),
     (("export", "--kn", "1e7", "--ks", "5e6", "--nu", "5", "--to", "lammps"), "nu = 5.0 is outside"),
     (("test", "--packing", "{packing}", "--kn", "1e7", "--ks", "5e6", "--out-dir", "{packing}"), "existing file"),
+    (("calibrate", "--simulator", "linear", "--packing", "{packing}", "--E", "2e7", "--nu", "0.15", "--option", "a=1",
+      "-o", "{tmp}/e"), "unknown option(s) a for simulator 'linear'"),
+    (("calibrate", "--packing", "{packing}", "--E", "2e7", "--nu", "0.15", "--option", "a=1", "-o", "{tmp}/e"),
+     "numba engine option 'a' is unknown"),
 ])
 def test_bad_input_is_one_line_before_any_work_and_leaves_nothing(specimen, tmp_path, argv, words):
     from simulators.io import write_text_packing, load_packing
@@ -378,3 +382,16 @@ def test_an_output_that_is_a_device_or_fifo_is_refused_and_left_as_it_is(finishe
     assert "FIFO" in err and not (tmp_path / "new.npz").exists()
     with pytest.raises(OutputError, match="it is a device, not a file"):
         check_replaceable("/dev/null")  # looked at, never written
+
+
+def test_an_interrupt_while_the_commands_load_is_exit_130_not_a_traceback(monkeypatch, capsys):
+    """SIGTERM (turned into KeyboardInterrupt) can land while the subcommand modules import."""
+    import calib.cli.main as cli
+
+    def interrupted():
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "build_parser", interrupted)
+    assert cli.main(["calibrate"]) == 130
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "interrupted" in err and "Traceback" not in err
