@@ -157,10 +157,15 @@ def test_stiffness_ramp_is_reversible(packing2d):
     procedures.equilibrate(st, 1e6, 1e-4, 1e-5, 400_000, 200, "eq", min_steps=1000)
     area1 = float(np.prod(st.box[:, 1] - st.box[:, 0]))
     assert area1 > area0  # smaller overlaps under the same stress
+    nc1 = st.contact_list().n
+    assert nc1 < 0.9 * nc0  # and weak contacts open (measured 366 -> 299, AMD EPYC)
     procedures.ramp_stiffness(st, m0, 1e6, 50.0, "down")
     procedures.equilibrate(st, 1e6, 1e-4, 1e-5, 400_000, 200, "eq", min_steps=1000)
     assert float(np.prod(st.box[:, 1] - st.box[:, 0])) == pytest.approx(area0, rel=1e-3)
-    assert abs(st.contact_list().n - nc0) <= 0.02 * nc0
+    # most of the contacts that opened close again: measured 359 of 366 (7 of the 67 opened stay
+    # open, AMD EPYC); the bound is a quarter of those opened, not a fixed share of all (the old
+    # 2% of 366 sat on the measured 1.9%)
+    assert abs(st.contact_list().n - nc0) <= 0.25 * (nc0 - nc1)
     assert np.all(np.abs(st.wall_stress() / 1e6 - 1) < 1e-3)
 
 

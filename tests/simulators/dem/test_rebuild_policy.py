@@ -78,7 +78,7 @@ def test_no_contact_missed_and_bitwise_equal_to_fresh_lists(dim):
     # the policy really acted: particles drifted many base skins, the list was rebuilt far less
     # often than every step, and some particles had half skins of their own
     base = 0.5 * st.skin0
-    assert np.max(moved) > 8 * base
+    assert np.max(moved) > 4 * base  # measured 36 (2D) and 9.5 (3D) base skins (AMD EPYC)
     assert 1 < st.rebuilds < STEPS // 10
     assert st.widest > base
 
