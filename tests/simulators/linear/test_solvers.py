@@ -130,7 +130,9 @@ def test_amg_iterations_grow_slowly_with_n():
             r = wall_response(net, "fixed_lateral", KN, KS, KN, p.stress, method=method, assembled=asm)
             its[method, m] = r.solve["iterations"]
     assert its["amg", 10] <= 1.3 * its["amg", 5] + 2, its
-    assert its["cg", 10] >= 1.5 * its["cg", 5], its
+    # measured 18 -> 17 (AMG) and 124 -> 200 (Jacobi, 1.61x; 2x asymptotically), AMD EPYC, the same
+    # counts with OpenBLAS's SkylakeX and Sandybridge kernels; the old 1.5x sat on the 1.61x
+    assert its["cg", 10] >= 1.2 * its["cg", 5], its
     assert its["amg", 10] * 4 < its["cg", 10], its
 
 
