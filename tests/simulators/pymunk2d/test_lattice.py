@@ -49,7 +49,9 @@ def test_static_chain_stiffness_is_exact():
     for _ in range(6000):                              # hold and let the damping settle it
         rep = world.step(np.zeros((2, 2)))
     shortening = NY * s - (world.box[1, 1] - world.box[1, 0])
-    assert shortening == pytest.approx(dl, rel=1e-9)
+    # exact up to the rounding of n_move wall updates of a box side of NY s: at most half an ulp each,
+    # and the same each step (measured 1.6e-14 m off, rel 8e-10, against the old rel 1e-9)
+    assert shortening == pytest.approx(dl, rel=0, abs=2 * n_move * np.spacing(NY * s))
     axial = 0.5 * (rep.wall_force[2] + rep.wall_force[3]) - f0[2]
     assert axial == pytest.approx(NX * KN / NY * dl, rel=1e-6)
     np.testing.assert_allclose(rep.wall_force[:2], f0[:2], rtol=1e-9)
