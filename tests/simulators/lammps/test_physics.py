@@ -99,7 +99,9 @@ def test_square_lattice_chain_stiffness_on_one_and_two_ranks(dim, counts):
                                 params.replace(options={"load_time": 160.0, "ranks": 2}))
     for name, res in one.items():
         assert res.slope == pytest.approx(exact, rel=1e-3)
-        assert res.slope_unload == pytest.approx(exact, rel=1e-3)
+        # the unloading branch rings with the load time (2D, measured on AMD EPYC: -1.6e-3 at
+        # load_time 80, +6.8e-4 at 160, -1.3e-4 at 320; 3D 3e-5 at 160): 1e-3 sat on the 6.8e-4
+        assert res.slope_unload == pytest.approx(exact, rel=2e-3)
         assert res.returned
         peak = float(np.max(np.abs(res.axial_stress)))
         assert np.max(np.abs(res.lateral_stress)) <= 1e-9 * peak
