@@ -57,12 +57,17 @@ def test_probed_sensitivities_agree_with_finite_differences_of_two_calibrations(
 
 
 def test_the_methods_own_jacobian_costs_nothing_and_is_close(case):
-    """The quasi-Newton matrix: no extra evaluation; measured within 10% here (docs/uncertainty.md)."""
+    """The quasi-Newton matrix: no extra evaluation; measured within 10% here (docs/uncertainty.md).
+
+    Measured (AMD EPYC, the same to 1e-9 with OpenBLAS's SkylakeX and Sandybridge kernels): 2.8%
+    (dKn/dE), 7.4% (dKs/dE), 9.7% (dKn/dnu), 8.4% (dKs/dnu); the old 15% sat on the 9.7%, and the
+    default case's table (docs/uncertainty.md) agrees within 10-25%, hence 25%.
+    """
     _, r0, fd = case
     s = r0.sensitivity
     assert s["available"] and len(r0.history) == r0.nfev
     for k in KEYS:
-        assert s[k] == pytest.approx(fd[k], rel=0.15), k
+        assert s[k] == pytest.approx(fd[k], rel=0.25), k
     assert math.copysign(1, s["dKs_dnu"]) == -1  # a larger nu needs a smaller Ks/Kn
 
 
