@@ -141,32 +141,46 @@ def test_output_path_that_is_a_file_is_refused(tmp_path):
     assert f.read_text() == "x"
 
 
-def _wait_rows(run: Path, n: int, proc, timeout: float = 120.0) -> None:
-    t0 = time.time()
-    while time.time() - t0 < timeout and proc.poll() is None:
-        if (run / "history.csv").exists() and (run / "history.csv").read_text().count("\n") >= n + 1:
-            return
-        time.sleep(0.05)
+#: ``stiffcal`` with a SIGTERM sent to itself right after the first history row of engine ENGINE
+#: is written: the signal arrives at that moment on any machine (a signal sent from outside once a
+#: row appears raced the run's end, half a second later here, and the figures after it)
+SIGTERM_AFTER_ROW = r"""
+import os, signal, sys
+from calib.rundir import RunDirectory
+engine, append = sys.argv.pop(1), RunDirectory.append
+def append_then_terminate(self, ev):
+    append(self, ev)
+    if ev.engine == engine and not getattr(RunDirectory, "signalled", False):
+        RunDirectory.signalled = True
+        os.kill(os.getpid(), signal.SIGTERM)
+RunDirectory.append = append_then_terminate
+from calib.cli.main import main
+sys.exit(main(sys.argv[1:]))
+"""
+SIGTERM_CASE = ("--n", "200", "--E", "1e7", "--nu", "0.2", "--seed", "2")
 
 
-def test_sigterm_is_an_interrupt_not_a_result_and_resumes_to_the_same_answer(tmp_path):
-    case = ("--n", "200", "--E", "1e7", "--nu", "0.2", "--seed", "2")
-    ref = _stiffcal("calibrate", *case, "-o", str(tmp_path / "ref"), "--json", "--quiet")
+@pytest.fixture(scope="module")
+def sigterm_reference(tmp_path_factory):
+    ref = _stiffcal("calibrate", *SIGTERM_CASE, "-o", str(tmp_path_factory.mktemp("sig") / "ref"), "--json",
+                    "--quiet")
     assert ref.returncode == 0, ref.stderr
+    return json.loads(ref.stdout)
+
+
+@pytest.mark.parametrize("engine", ["linear", "numba"])  # in the surrogate's search; after the judge's row
+def test_sigterm_is_an_interrupt_not_a_result_and_resumes_to_the_same_answer(tmp_path, sigterm_reference, engine):
     run = tmp_path / "r"
-    proc = subprocess.Popen([sys.executable, "-m", "calib.cli.main", "calibrate", *case, "-o", str(run),
-                             "--quiet"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    _wait_rows(run, 1, proc)
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=120)
-    if proc.returncode == 0:
-        pytest.skip("the run finished before the signal arrived")
+    proc = subprocess.run([sys.executable, "-c", SIGTERM_AFTER_ROW, engine, "calibrate", *SIGTERM_CASE, "-o",
+                           str(run), "--quiet"], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    err = proc.stderr
     assert proc.returncode == 130, err
     assert f"--resume {run}" in err and "Traceback" not in err
+    assert [r["engine"] for r in _rows(run)][-1] == engine  # stopped right after that row
     assert not (run / "result.json").exists() and not (run / "convergence.png").exists()
     again = _stiffcal("calibrate", "--resume", str(run), "--json", "--quiet")
     assert again.returncode == 0, again.stderr
-    assert json.loads(again.stdout)["x"] == json.loads(ref.stdout)["x"]
+    assert json.loads(again.stdout)["x"] == sigterm_reference["x"]
 
 
 def test_sigkill_at_any_moment_leaves_a_resumable_run(tmp_path):
