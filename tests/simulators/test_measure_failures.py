@@ -33,9 +33,13 @@ def test_slopes_with_no_real_poisson_ratio_raise_instead_of_nan(packing2d, conv)
 
 
 def test_failed_reequilibration_is_a_warning(soft_packing):
-    """Ten times softer than compacted, Ks = 100 Kn: the linear engine finds no equilibrium nearby,
-    falls back to the packing's own forces, and the result's warnings say so."""
-    res = measure_elastic(get_simulator("linear"), soft_packing, TestParams(kn=1e6, ks=1e8, strain=1e-4))
+    """Ten times softer than compacted, Ks = 300 Kn: the linear engine finds no equilibrium nearby,
+    falls back to the packing's own forces, and the result's warnings say so.
+
+    Measured (AMD EPYC) after the 60 Newton steps: unbalanced-force ratio 0.025, 2.5 times
+    NEAR_EQUILIBRIUM (1e-2), above which the engine falls back; at Ks = 100 Kn it was 0.0147, 1.5
+    times the limit (both the same to 1e-12 with OpenBLAS's SkylakeX and Sandybridge kernels)."""
+    res = measure_elastic(get_simulator("linear"), soft_packing, TestParams(kn=1e6, ks=3e8, strain=1e-4))
     assert res.constant.extra.get("reequilibration_failed")
     codes = [w.code for w in elastic_warnings(res, friction=1.0, kn=1e6)]
     assert "reequilibration_failed" in codes
