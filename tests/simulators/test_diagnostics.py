@@ -76,7 +76,11 @@ def test_numba_low_friction_slides_and_does_not_return(packing2d):
     back = next(w for w in ws if w.code == "not_returned")
     assert res.constant.returned is False
     assert back.value == pytest.approx(res.constant.slope_unload / res.constant.slope - 1) and abs(back.value) > 0.01
-    clean = measure_elastic(nb, packing2d, TestParams(kn=1e8, ks=5e7, friction=1.0, strain=1e-4, unload=True))
+    # loaded twice as slowly as by default: unloading then returns to 0.03% / 0.02% (measured, AMD
+    # EPYC); at the default rate the branches ring, 0.65% at strain 1e-4 (1.1% at 5e-5), on the 1%
+    # of `returned`
+    clean = measure_elastic(nb, packing2d, TestParams(kn=1e8, ks=5e7, friction=1.0, strain=1e-4, unload=True,
+                                                      options={"load_time": 80.0}))
     assert clean.constant.returned and clean.fixed.returned
     assert elastic_warnings(clean, friction=1.0, kn=1e8) == []
 

@@ -66,10 +66,12 @@ def test_saved_packing_keeps_the_shear_history(packed, tmp_path):
 
 
 def test_run_test_with_unload(packed):
+    # at the default strain 5e-4 the unloading slope is 0.33% off the loading one (measured, AMD
+    # EPYC); at 2e-4 it was 0.5-0.7% for 3000-12000 load steps, on the 1% of `returned`
     r = PymunkDEM().run_test(packed, "constant_stress",
-                             TestParams(kn=1e8, ks=5e7, strain=2e-4, unload=True, options={"load_steps": 3000}))
+                             TestParams(kn=1e8, ks=5e7, strain=5e-4, unload=True, options={"load_steps": 3000}))
     assert r.n_loading < len(r.axial_strain)
-    assert r.axial_strain[r.n_loading - 1] == pytest.approx(2e-4, rel=0.02)
+    assert r.axial_strain[r.n_loading - 1] == pytest.approx(5e-4, rel=0.02)
     assert abs(r.axial_strain[-1]) < 1e-6
     assert r.slope > 0 and r.slope_unload > 0
     assert r.returned, (r.slope, r.slope_unload)          # elastic: unloading within 1%
