@@ -10,7 +10,9 @@ from calib.cli.main import main
 @pytest.fixture(scope="module")
 def packings(tmp_path_factory):
     d = tmp_path_factory.mktemp("warn")
-    for name, kn in (("soft", "1e7"), ("stiff", "1e8")):
+    # soft: porosity -0.18 at Kn = 5e6; at 1e7 it is about 0 (-0.005, -0.001, -0.005 at seeds 1-3
+    # here, -0.012 to +0.011 over seeds 1-5 in tests/simulators/test_diagnostics.py; AMD EPYC)
+    for name, kn in (("soft", "5e6"), ("stiff", "1e8")):
         assert main(["pack", "--n", "100", "--seed", "3", "--kn", kn, "--ks", kn, "-o", str(d / f"{name}.npz"),
                      "--json"]) == 0
     return d
@@ -24,11 +26,11 @@ def _test(capsys, packing, *extra):
 
 def test_soft_packing_warns_in_json_and_text(packings, capsys):
     capsys.readouterr()
-    obj = json.loads(_test(capsys, packings / "soft.npz", "--kn", "1e7", "--ks", "5e6", "--json"))
+    obj = json.loads(_test(capsys, packings / "soft.npz", "--kn", "5e6", "--ks", "2.5e6", "--json"))
     assert obj["porosity"] < 0
     (w,) = obj["warnings"]
     assert w["code"] == "negative_porosity" and w["value"] == pytest.approx(obj["porosity"]) and w["test"] is None
-    text = _test(capsys, packings / "soft.npz", "--kn", "1e7", "--ks", "5e6")
+    text = _test(capsys, packings / "soft.npz", "--kn", "5e6", "--ks", "2.5e6")
     assert "warning (negative_porosity): nominal porosity" in text
 
 

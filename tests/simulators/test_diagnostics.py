@@ -17,9 +17,12 @@ def _codes(ws):
 
 @pytest.fixture(scope="module")
 def soft_packing():
-    """100 discs compacted to 1 MPa at Kn = 1e7 N/m: E of order ten times the stress."""
+    """100 discs compacted to 1 MPa at Kn = 5e6 N/m: E about five times the stress, porosity -0.18.
+
+    (At Kn = 1e7 the porosity is about 0, -0.012 to +0.011 over seeds 1-5, so whether it was
+    negative depended on the seed: -0.0064 at seed 3, measured on AMD EPYC.)"""
     spec = PackingSpec(dim=2, n=100, radius=RadiusSpec("mono", 0.1), seed=3,
-                       material=Material(kn=1e7, ks=5e6, friction=0.1))
+                       material=Material(kn=5e6, ks=2.5e6, friction=0.1))
     return get_simulator("numba").make_packing(spec)
 
 
@@ -30,12 +33,12 @@ def test_clean_packing_has_no_warning(packing2d):
 def test_negative_porosity_says_why(soft_packing):
     st = packing_stats(soft_packing)
     assert st.porosity < 0
-    res = measure_elastic(get_simulator("linear"), soft_packing, TestParams(kn=1e7, ks=5e6, strain=1e-4))
-    ws = elastic_warnings(res, friction=1.0, kn=1e7)
+    res = measure_elastic(get_simulator("linear"), soft_packing, TestParams(kn=5e6, ks=2.5e6, strain=1e-4))
+    ws = elastic_warnings(res, friction=1.0, kn=5e6)
     assert _codes(ws) == ["negative_porosity"]
     w = ws[0]
     assert w.value == pytest.approx(st.porosity) and w.limit == 0.0
-    overlap = relative_overlap(res.constant.contacts, 1e7)
+    overlap = relative_overlap(res.constant.contacts, 5e6)
     assert 0.02 < overlap < 0.2  # per cent of the contact diameter, not the 0.1-1% of a stiff packing
     assert f"{100 * overlap:.2g}% of the contact diameter" in w.message
     assert f"E is only {res.E / 1e6:.3g} times the confining stress" in w.message
