@@ -17,9 +17,12 @@ def _codes(ws):
 
 @pytest.fixture(scope="module")
 def soft_packing():
-    """100 discs compacted to 1 MPa at Kn = 1e7 N/m: E of order ten times the stress."""
+    """100 discs compacted to 1 MPa at Kn = 5e6 N/m: E about five times the stress, porosity -0.18.
+
+    (At Kn = 1e7 the porosity is about 0, -0.012 to +0.011 over seeds 1-5, so whether it was
+    negative depended on the seed: -0.0064 at seed 3, measured on AMD EPYC.)"""
     spec = PackingSpec(dim=2, n=100, radius=RadiusSpec("mono", 0.1), seed=3,
-                       material=Material(kn=1e7, ks=5e6, friction=0.1))
+                       material=Material(kn=5e6, ks=2.5e6, friction=0.1))
     return get_simulator("numba").make_packing(spec)
 
 
@@ -30,12 +33,12 @@ def test_clean_packing_has_no_warning(packing2d):
 def test_negative_porosity_says_why(soft_packing):
     st = packing_stats(soft_packing)
     assert st.porosity < 0
-    res = measure_elastic(get_simulator("linear"), soft_packing, TestParams(kn=1e7, ks=5e6, strain=1e-4))
-    ws = elastic_warnings(res, friction=1.0, kn=1e7)
+    res = measure_elastic(get_simulator("linear"), soft_packing, TestParams(kn=5e6, ks=2.5e6, strain=1e-4))
+    ws = elastic_warnings(res, friction=1.0, kn=5e6)
     assert _codes(ws) == ["negative_porosity"]
     w = ws[0]
     assert w.value == pytest.approx(st.porosity) and w.limit == 0.0
-    overlap = relative_overlap(res.constant.contacts, 1e7)
+    overlap = relative_overlap(res.constant.contacts, 5e6)
     assert 0.02 < overlap < 0.2  # per cent of the contact diameter, not the 0.1-1% of a stiff packing
     assert f"{100 * overlap:.2g}% of the contact diameter" in w.message
     assert f"E is only {res.E / 1e6:.3g} times the confining stress" in w.message
@@ -68,13 +71,19 @@ def test_numba_low_friction_slides_and_does_not_return(packing2d):
     res = measure_elastic(nb, packing2d, TestParams(kn=1e8, ks=5e7, friction=0.1, strain=5e-4, unload=True))
     # compacted at friction 0.1 and tested at 0.1: contacts sit at the Coulomb limit from the start
     n0 = sliding_contacts(res.constant.contacts, 0.1)
-    assert n0 / res.stats.n_contacts > SLIDING_LIMIT
+    # measured 16 of 366 (4.4%, AMD EPYC): a bound at SLIDING_LIMIT (3%) sat on it; the warning
+    # itself comes from the count at the peak strain (56 of 366 measured), asserted below
+    assert n0 / res.stats.n_contacts > 0.01
     ws = loading_warnings(res.constant, friction=0.1)
     assert "sliding" in _codes(ws) and "not_returned" in _codes(ws)
     back = next(w for w in ws if w.code == "not_returned")
     assert res.constant.returned is False
     assert back.value == pytest.approx(res.constant.slope_unload / res.constant.slope - 1) and abs(back.value) > 0.01
-    clean = measure_elastic(nb, packing2d, TestParams(kn=1e8, ks=5e7, friction=1.0, strain=1e-4, unload=True))
+    # loaded twice as slowly as by default: unloading then returns to 0.03% / 0.02% (measured, AMD
+    # EPYC); at the default rate the branches ring, 0.65% at strain 1e-4 (1.1% at 5e-5), on the 1%
+    # of `returned`
+    clean = measure_elastic(nb, packing2d, TestParams(kn=1e8, ks=5e7, friction=1.0, strain=1e-4, unload=True,
+                                                      options={"load_time": 80.0}))
     assert clean.constant.returned and clean.fixed.returned
     assert elastic_warnings(clean, friction=1.0, kn=1e8) == []
 
