@@ -73,6 +73,13 @@ class Simulator(abc.ABC):
             raise UnsupportedError(
                 f"simulator {self.name!r} does not support dim = {dim}; it supports {list(self.dims)}")
 
+    def check_options(self, options) -> None:
+        """Raise :class:`SetupError` for an engine option this engine does not know or a bad value.
+
+        The default accepts anything (a plugin that reads no options); the built-in engines
+        check their tables, so a run refuses ``--option a=1`` before it creates anything.
+        """
+
     def check_test(self, test: "str | LabTest") -> LabTest:
         """The declared test ``test``; raise :class:`UnsupportedError` if this engine lacks it."""
         t = lab_test(test)

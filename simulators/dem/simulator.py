@@ -51,6 +51,9 @@ class NumbaDEM(Simulator):
     bytes_per_particle = {2: 2200.0, 3: 3300.0}
     base_bytes = 0.4 * 2**30
 
+    def check_options(self, options) -> None:
+        resolve(options)
+
     def make_packing(self, spec: PackingSpec, progress: ProgressFn | None = None) -> Packing:
         self.check_dim(spec.dim)
         self.check_memory(spec.n, spec.dim)

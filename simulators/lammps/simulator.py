@@ -133,6 +133,9 @@ class LammpsDEM(Simulator):
         return {**super().describe(), "lammps": lammps_wheel_version()}
 
     # ------------------------------------------------------------------ packing
+    def check_options(self, options) -> None:
+        resolve(options)
+
     def make_packing(self, spec: PackingSpec, progress: ProgressFn | None = None) -> Packing:
         self.check_dim(spec.dim)
         opts = resolve(spec.options)

@@ -352,6 +352,13 @@ def reequilibrate(packing: Packing, kn: float, ks: float, kw: float, stress: flo
             "stalled": stalled, "cg_iterations": cg_total}
     log.info("re-equilibrated at Kn = %g in %d Newton steps (unbalanced %.1e, stress error %.1e, "
              "%d CG iterations%s)", kn, it, unbalanced, serr, cg_total, ", stalled" if stalled else "")
+    if np.any(box[:, 1] <= box[:, 0]):  # the walls passed each other: no equilibrium near this packing
+        why = (f"static re-equilibration at Kn = {kn:g}: the walls crossed after {it} Newton steps (the packing "
+               "collapses at this stiffness); recompact at it instead")
+        if strict:
+            raise ConvergenceError(why)
+        log.info("%s", why)
+        return packing, {**info, "converged": False, "unbalanced": float("inf"), "walls_crossed": True}
     pairs = np.stack([net.i, net.j], axis=1) if net.m else np.zeros((0, 2), np.int64)
     mat = packing.material.replace(kn=kn, ks=ks, wall_kn=kw)
     meta = dict(packing.meta, reequilibrated_from_kn=packing.material.kn)

@@ -160,6 +160,9 @@ class LinearResponse(Simulator):
     bytes_per_particle = {2: 8000.0, 3: 12000.0}
     base_bytes = 0.3 * 2**30
 
+    def check_options(self, options) -> None:
+        _options(TestParams(options=dict(options)))
+
     def _run_tests(self, packing: Packing, tests: tuple[LabTest, ...], params: TestParams,
                    progress: ProgressFn | None) -> dict[str, TestOutcome]:
         """Re-equilibrate and assemble once, then solve each test of ``tests`` on that network.

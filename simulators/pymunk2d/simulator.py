@@ -83,6 +83,9 @@ class PymunkDEM(Simulator):
     tests = ("constant_stress", "fixed_lateral")
     can_pack = True
 
+    def check_options(self, options) -> None:
+        engine_options(options)
+
     def make_packing(self, spec: PackingSpec, progress: ProgressFn | None = None) -> Packing:
         """Random cloud from ``spec.seed``, compacted isotropically to ``spec.stress``."""
         self.check_dim(spec.dim)
