@@ -160,6 +160,7 @@ def check_settings(s: Settings, sim: Simulator) -> tuple[Settings, Packing | Non
         s = s.replace(packing=os.path.abspath(s.packing))
     make_target(s)
     sim.check_dim(s.dim)
+    sim.check_options(s.options)  # an unknown --option is refused here, not at the first evaluation
     for t in ELASTIC.tests:
         sim.check_test(t)
     if s.mode == "recompact" and not sim.can_pack:
