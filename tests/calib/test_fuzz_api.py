@@ -38,8 +38,13 @@ def pfile(packing2d):
 
 
 def _call(fn, *args, **kwargs):
+    """``fn(*args, **kwargs)`` from a fresh temporary folder (a valid relative ``out`` such as
+    ``"1e8"`` is then made there, not in the folder the tests run from)."""
+    import contextlib
+
     try:
-        fn(*args, **kwargs)
+        with contextlib.chdir(tempfile.mkdtemp(prefix="stiffcal-fuzz-api-cwd-")):
+            fn(*args, **kwargs)
     except NAMED as exc:
         assert "\n" not in str(exc), str(exc)
         return exc
@@ -81,9 +86,10 @@ def test_calibrate_arguments_of_any_type(pfile, name, value):
 @given(st.sampled_from(["seeds", "out", "workers", "case", "probe", "progress"]), st.sampled_from(VALUES))
 def test_calibrate_ensemble_arguments_of_any_type(name, value):
     folder = tempfile.mkdtemp(prefix="stiffcal-fuzz-api-")
-    # the linear engine cannot compact the seeds' packings: a call whose arguments pass ends in
-    # a named UnsupportedError at the first seed, in milliseconds
-    kwargs = {"seeds": "1-2", "out": os.path.join(folder, "ens"), "simulator": "linear", name: value}
+    # a call whose arguments pass runs a real ensemble: two seeds of 60 discs (compacted by numba,
+    # since the linear engine does not compact), one linear evaluation each, about a second
+    kwargs = {"seeds": "1-2", "out": os.path.join(folder, "ens"), "simulator": "linear", "n": 60, "stress": 1e5,
+              "E": 3e6, "nu": 0.2, "max_evals": 1, name: value}
     _call(api.calibrate_ensemble, kwargs.pop("seeds"), kwargs.pop("out"), **kwargs)
 
 
