@@ -115,12 +115,7 @@ class RunDirectory:
         if self._lock.held:
             return
         self.check_new_location()
-        missing = [p for p in (self.path, *self.path.parents) if not p.exists()]
-        try:
-            self.path.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise RunDirectoryError(f"cannot create run directory {str(self.path)!r}: {_why(exc)}") from None
-        self._created = missing
+        self._make_folder()
         self._lock.acquire()
         if not self.ensemble_member and (self.path.parent / "ensemble_config.json").exists():
             parent = RunLock(self.path.parent, "ensemble")
@@ -131,6 +126,17 @@ class RunDirectory:
                 raise RunDirectoryError(f"{str(self.path)!r} is a seed of the ensemble in {str(self.path.parent)!r}, "
                                         f"which is running: {exc}") from None
             self._ensemble_lock = parent
+
+    def _make_folder(self) -> None:
+        """Create the run's folder (and its parents) if missing, remembering which (:meth:`discard_new`)."""
+        if self.path.exists():
+            return
+        missing = [p for p in (self.path, *self.path.parents) if not p.exists()]
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise RunDirectoryError(f"cannot create run directory {str(self.path)!r}: {_why(exc)}") from None
+        self._created = missing
 
     def release(self) -> None:
         """Give the lock(s) up; the process's end does the same."""
@@ -179,13 +185,7 @@ class RunDirectory:
             inputs["packing_sha256"] = file_sha256(packing)
         run_id = uuid.uuid4().hex
         config = {"version": CONFIG_VERSION, "run_id": run_id, "settings": settings, "case": case, "inputs": inputs}
-        if not self.path.exists():
-            missing = [p for p in (self.path, *self.path.parents) if not p.exists()]
-            try:
-                self.path.mkdir(parents=True, exist_ok=True)
-            except OSError as exc:
-                raise RunDirectoryError(f"cannot create run directory {str(self.path)!r}: {_why(exc)}") from None
-            self._created = missing
+        self._make_folder()
         try:
             self._write_config(config)
             atomic_write_text(self.history_file, _csv_line(FILE_COLUMNS), fsync=True)
