@@ -395,3 +395,11 @@ def test_an_interrupt_while_the_commands_load_is_exit_130_not_a_traceback(monkey
     assert cli.main(["calibrate"]) == 130
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "interrupted" in err and "Traceback" not in err
+
+
+def test_numpy_runtime_warnings_stay_off_stderr_unless_verbose(specimen):
+    """Kn = 1e308 overflows the linear engine's blocks (numpy warns) before the run fails in one line."""
+    argv = ("test", "--packing", str(specimen), "--kn", "1e308", "--ks", "1e308", "--simulator", "linear")
+    out = _stiffcal(*argv)
+    assert out.returncode == 1 and out.stderr.count("\n") == 1 and "overflow float64" in out.stderr, out.stderr
+    assert "RuntimeWarning" in _stiffcal("-v", *argv).stderr  # the warnings are there, for who asks
