@@ -28,9 +28,9 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from calib.calibrate import make_spec, run_calibration  # noqa: E402
+from calib.calibrate import run_calibration  # noqa: E402
 from calib.guess import contact_density_from_parameter, first_guess  # noqa: E402
-from calib.calibrate import make_target  # noqa: E402
+from calib.problem import make_spec, make_target  # noqa: E402
 from calib.rundir import RunDirectory  # noqa: E402
 from calib.settings import PAPER_PACKING_PARAMETER, from_preset  # noqa: E402
 from simulators.measure import measure_elastic  # noqa: E402
@@ -85,7 +85,7 @@ def main() -> None:
                       f"L={res.fun:.3e} Kn={res.x['kn']:.6g} Ks={res.x['ks']:.6g} E={h.E:.6g} nu={h.nu:.4f} "
                       f"pack_s={t_pack:.1f} calib_s={dt:.1f}", flush=True)
                 if a.confirm:
-                    from calib.calibrate import make_target as _mt
+                    from calib.problem import make_target as _mt
 
                     c = measure_elastic(get_simulator(a.confirm), packing,
                                         TestParams(kn=res.x["kn"], ks=res.x["ks"], stress=s.stress), _mt(s).convention)

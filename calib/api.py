@@ -4,7 +4,7 @@ Every function takes the settings of ``stiffcal calibrate`` as keyword arguments
 :class:`calib.settings.Settings`, e.g. ``friction=1.0, strain=5e-4, stress=1e6,
 convention="paper"``), merged over the built-in ``default`` case (or ``case="paper-1"``) exactly
 as the command line merges its options, and builds the tests through the same
-:func:`calib.calibrate.make_test_params`. So ``evaluate(packing, kn, ks, **s)`` gives the E*,
+:func:`calib.problem.make_test_params`. So ``evaluate(packing, kn, ks, **s)`` gives the E*,
 nu* that a calibration with settings ``s`` measures at ``(kn, ks)``.
 
 Failures are exceptions, never NaN: bad input raises :class:`calib.errors.CalibError` or
@@ -201,7 +201,7 @@ def evaluate(packing: Packing | str | os.PathLike, kn: float, ks: float, simulat
     from simulators.measure import measure_elastic
     from simulators.registry import get_simulator
 
-    from .calibrate import make_target, make_test_params
+    from .problem import make_target, make_test_params
 
     packing = _packing_arg(packing)
     kn, ks = _number("kn", kn), _number("ks", ks, allow_zero=True)

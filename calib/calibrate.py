@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import logging
 import os
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 from simulators.contacts import packing_stats
 from simulators.diagnostics import FALLBACKS, fallback_warnings
@@ -21,15 +21,15 @@ from simulators.errors import RunError, SimulatorError, UnsupportedError
 from simulators.interface import Simulator
 from simulators.measure import ELASTIC
 from simulators.io import load_packing as read_packing
-from simulators.packing import Material, Packing
-from simulators.spec import PackingSpec, ProgressFn, RadiusSpec, TestParams
+from simulators.packing import Packing
+from simulators.spec import ProgressFn
 
 from .diagnostics import calibration_warnings, target_warnings
 from .errors import CalibError, RunDirectoryError
 from .evaluate import DemEvaluator
 from .guess import contact_density_from_parameter, first_guess, packing_parameter
 from .methods import METHODS
-from .problem import Target
+from .problem import Prepared, make_spec, make_target, make_test_params
 from .result import Evaluation, Status, finish
 from .rundir import RunDirectory, settings_sha256
 from .sensitivity import probe_jacobian
@@ -37,38 +37,6 @@ from .settings import LEGACY_DEFAULTS, Settings
 from .twostage import surrogate_options, two_stage
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class Prepared:
-    """What a run needs before its first evaluation."""
-
-    target: Target
-    spec: PackingSpec
-    test: TestParams
-    packing: Packing | None
-    guess: dict
-
-
-def make_target(s: Settings) -> Target:
-    return Target(E=s.E, nu=s.nu, dim=s.dim, convention=s.convention, beta1=s.beta1, beta2=s.beta2)
-
-
-def make_spec(s: Settings, kn: float, ks: float) -> PackingSpec:
-    radius = (RadiusSpec("mono", s.radius) if s.rmax is None else RadiusSpec("uniform", s.radius, s.rmax))
-    return PackingSpec(dim=s.dim, n=s.n, radius=radius, stress=s.stress, seed=s.seed,
-                       material=Material(kn=kn, ks=ks, friction=s.initial_friction, damping=s.damping),
-                       options=dict(s.options))
-
-
-def make_test_params(s: Settings, kn: float = 1.0, ks: float = 1.0) -> TestParams:
-    """The test parameters of every evaluation of a run with settings ``s`` (at ``kn, ks``).
-
-    The one place where settings become :class:`~simulators.spec.TestParams`: the calibration,
-    :func:`calib.api.evaluate` and the uniqueness scan all test through it.
-    """
-    return TestParams(kn=kn, ks=ks, friction=s.friction, strain=s.strain, damping=s.damping,
-                      stress=s.stress, options=dict(s.options))
 
 
 def _guess_radius(s: Settings, packing: Packing | None) -> float:

@@ -38,10 +38,11 @@ import numpy as np
 from simulators.atomic import atomic_write_text
 from simulators.errors import SetupError
 
-from .calibrate import Prepared, choose_surrogate, make_spec, make_target, make_test_params
+from .calibrate import choose_surrogate
 from .ensemble_jobs import EnsembleEvaluator, PointJob, Pool, SeedJob, calibrate_seed
 from .errors import CalibError, RunDirectoryError
 from .methods import METHODS
+from .problem import Prepared, make_spec, make_target, make_test_params
 from .records import read_json_object
 from .result import CalibrationResult, Status
 from .rundir import RunDirectory, settings_sha256

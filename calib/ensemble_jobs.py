@@ -12,9 +12,10 @@ from typing import Callable
 
 import numpy as np
 
-from .calibrate import make_spec, make_target, make_test_params, run_calibration
+from .calibrate import run_calibration
 from .errors import CalibError
 from .evaluate import DemEvaluator
+from .problem import make_spec, make_target, make_test_params
 from .result import CalibrationResult, Evaluation, Status
 from .rundir import RunDirectory
 from .settings import Settings

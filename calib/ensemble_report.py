@@ -9,7 +9,7 @@ from pathlib import Path
 
 from simulators.atomic import atomic_write_text
 
-from .calibrate import make_target
+from .problem import make_target
 from .ensemble import REPORT_FILE, EnsembleResult
 from .settings import Settings
 

@@ -2,8 +2,8 @@
 
 A method is a function ``run(evaluate, k0, settings, prepared) -> CalibrationResult`` where
 ``evaluate(kn, ks) -> Evaluation`` is the only way it reaches a simulator. Adding a method is one
-entry in :data:`METHODS`: the settings check, the CLI choices and its options are all read from
-here.
+entry in :data:`calib.method_specs.METHOD_SPECS` (its name, description and own settings: what the
+settings check and the CLI read, with no solver imported) and its ``run`` bound to that name here.
 
 * ``scaled`` (:func:`calib.scaled.scaled_solve`): Broyden in (ln Kn, ln Ks/Kn) from the analytical
   model's Jacobian; beyond the paper.
@@ -16,59 +16,43 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable, Mapping
 
 from .descent import paper_descent
+from .method_specs import METHOD_SPECS, MethodOption, MethodSpec
 from .result import CalibrationResult
 from .scaled import scaled_solve
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .calibrate import Prepared
+    from .problem import Prepared
     from .settings import Settings
 
 
 @dataclass(frozen=True)
-class MethodOption:
-    """A setting only one method reads: its :class:`~calib.settings.Settings` field, help and valid range.
-
-    The value must be finite and lie in the open interval ``(low, high)``; ``nonzero`` also
-    refuses 0 (a first step of zero length measures no gradient).
-    """
-
-    field: str
-    help: str
-    low: float = float("-inf")
-    high: float = float("inf")
-    nonzero: bool = False
-
-    def check(self, value) -> None:
-        """Raise :class:`CalibError` naming the setting, its value and the valid range."""
-        import math
-
-        from .errors import CalibError
-
-        v = float(value)
-        if not (math.isfinite(v) and self.low < v < self.high) or (self.nonzero and v == 0):
-            rng = f"({self.low:g}, {self.high:g})" + (" and not 0" if self.nonzero else "")
-            raise CalibError(f"{self.field} = {value!r} is outside the valid range {rng}: {self.help}")
-
-
-@dataclass(frozen=True)
 class Method:
-    """One calibration method.
+    """One calibration method: what it is (:class:`~calib.method_specs.MethodSpec`) and how it runs.
 
     Attributes
     ----------
-    name : str
-        ``--method NAME``, ``Settings.method``.
+    spec : MethodSpec
+        Its name, description and own settings (:data:`calib.method_specs.METHOD_SPECS`).
     run : callable
         ``run(evaluate, k0, settings, prepared) -> CalibrationResult``.
-    options : tuple of MethodOption
-        Settings this method alone reads (each becomes ``--field-name`` on the CLI).
-    description : str
     """
 
-    name: str
+    spec: MethodSpec
     run: Callable[..., CalibrationResult]
-    options: tuple[MethodOption, ...] = ()
-    description: str = ""
+
+    @property
+    def name(self) -> str:
+        """``--method NAME``, ``Settings.method``."""
+        return self.spec.name
+
+    @property
+    def options(self) -> tuple[MethodOption, ...]:
+        """Settings this method alone reads."""
+        return self.spec.options
+
+    @property
+    def description(self) -> str:
+        return self.spec.description
 
 
 def _kinematic_model(settings: "Settings", prep: "Prepared") -> Callable[[float, float], tuple[float, float]]:
@@ -95,19 +79,10 @@ def _run_paper(evaluate, k0, settings: "Settings", prep: "Prepared") -> Calibrat
                          eta=(settings.eta_n, settings.eta_s), tol=settings.tol, max_evals=settings.max_evals)
 
 
-#: Every calibration method by name.
-METHODS: Mapping[str, Method] = {m.name: m for m in (
-    Method("scaled", _run_scaled, description="Broyden iteration in (ln Kn, ln Ks/Kn) from the analytical "
-                                              "Jacobian (uses the scaling E ~ Kn of the linear contact law)"),
-    Method("paper", _run_paper, options=(
-        MethodOption("alpha_n", "first-step fraction of Kn (Eq. 36)", -1.0, 1.0, nonzero=True),
-        MethodOption("alpha_s", "first-step fraction of Ks (Eq. 36)", -1.0, 1.0, nonzero=True),
-        MethodOption("eta_n", "learning rate of Kn (Eqs. 39-40)", 0.0),
-        MethodOption("eta_s", "learning rate of Ks (Eqs. 39-40)", 0.0)),
-        description="the paper's modified gradient descent (Eqs. 36-41)"),
-)}
+_RUNS: Mapping[str, Callable[..., CalibrationResult]] = {"scaled": _run_scaled, "paper": _run_paper}
 
+if set(_RUNS) != set(METHOD_SPECS):  # pragma: no cover - a method named in one table only
+    raise ImportError(f"calib.methods runs {sorted(_RUNS)} but calib.method_specs names {sorted(METHOD_SPECS)}")
 
-def method_option_fields() -> tuple[str, ...]:
-    """Every method-specific setting, in table order."""
-    return tuple(o.field for m in METHODS.values() for o in m.options)
+#: Every calibration method by name, in the order of :data:`calib.method_specs.METHOD_SPECS`.
+METHODS: Mapping[str, Method] = {name: Method(spec, _RUNS[name]) for name, spec in METHOD_SPECS.items()}

@@ -1,7 +1,11 @@
-"""The calibration target and the error function, Eq. 35 of Qu et al. (2019).
+"""The calibration problem: the target and the error function, Eq. 35 of Qu et al. (2019), and
+what a run prepares before its first evaluation.
 
 ``L(E*, nu*) = beta1 (E*/E - 1)^2 + beta2 (nu*/nu - 1)^2`` with ``beta1 + beta2 = 1``
-(``beta2 = 0`` calibrates E alone).
+(``beta2 = 0`` calibrates E alone). :func:`make_target`, :func:`make_spec` and
+:func:`make_test_params` are the one place where :class:`~calib.settings.Settings` become the
+target, the specimen and the tests; :class:`Prepared` is what the orchestrator
+(:func:`calib.calibrate.prepare`) hands each method.
 """
 
 from __future__ import annotations
@@ -9,9 +13,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+
 from homog.conventions import NU_RANGE, check_convention
+from simulators.packing import Material, Packing
+from simulators.spec import PackingSpec, RadiusSpec, TestParams
 
 from .errors import CalibError, UnreachableTargetError
+from .settings import Settings
 
 
 #: Largest target E accepted, Pa.
@@ -81,3 +89,35 @@ class Target:
         if self.uses_nu and not math.isfinite(nu):
             L = float("inf")
         return eE, enu, L
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """What a run needs before its first evaluation."""
+
+    target: Target
+    spec: PackingSpec
+    test: TestParams
+    packing: Packing | None
+    guess: dict
+
+
+def make_target(s: Settings) -> Target:
+    return Target(E=s.E, nu=s.nu, dim=s.dim, convention=s.convention, beta1=s.beta1, beta2=s.beta2)
+
+
+def make_spec(s: Settings, kn: float, ks: float) -> PackingSpec:
+    radius = (RadiusSpec("mono", s.radius) if s.rmax is None else RadiusSpec("uniform", s.radius, s.rmax))
+    return PackingSpec(dim=s.dim, n=s.n, radius=radius, stress=s.stress, seed=s.seed,
+                       material=Material(kn=kn, ks=ks, friction=s.initial_friction, damping=s.damping),
+                       options=dict(s.options))
+
+
+def make_test_params(s: Settings, kn: float = 1.0, ks: float = 1.0) -> TestParams:
+    """The test parameters of every evaluation of a run with settings ``s`` (at ``kn, ks``).
+
+    The one place where settings become :class:`~simulators.spec.TestParams`: the calibration,
+    :func:`calib.api.evaluate` and the uniqueness scan all test through it.
+    """
+    return TestParams(kn=kn, ks=ks, friction=s.friction, strain=s.strain, damping=s.damping,
+                      stress=s.stress, options=dict(s.options))

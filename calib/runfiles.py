@@ -10,7 +10,7 @@ write them through :func:`write_run_files`; nothing is written after an interrup
 
 from __future__ import annotations
 
-from .calibrate import make_target
+from .problem import make_target
 from .result import CalibrationResult, Status
 from .rundir import RunDirectory
 from .settings import Settings

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from .errors import CalibError
-from .methods import METHODS
+from .method_specs import METHOD_SPECS
 
 ESTIMATES = ("fit", "packing", "parameter")
 
@@ -83,9 +83,9 @@ class Settings:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             object.__setattr__(self, f.name, _check_type(f.name, getattr(self, f.name), str(f.type)))
-        if self.method not in METHODS:
-            raise CalibError(f"method = {self.method!r} is unknown; valid: {', '.join(METHODS)}")
-        for m in METHODS.values():  # every method's own settings, whichever runs (they are stored)
+        if self.method not in METHOD_SPECS:
+            raise CalibError(f"method = {self.method!r} is unknown; valid: {', '.join(METHOD_SPECS)}")
+        for m in METHOD_SPECS.values():  # every method's own settings, whichever runs (they are stored)
             for o in m.options:
                 o.check(getattr(self, o.field))
         if not isinstance(self.options, dict):

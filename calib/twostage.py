@@ -88,7 +88,7 @@ def two_stage(judge: Callable[[float, float], Evaluation], surrogate: Callable[[
         First guess, N/m.
     settings : Settings
         ``tol`` and ``max_evals`` (judge evaluations) are read.
-    prep : Prepared
+    prep : calib.problem.Prepared
         Its ``target`` is the real one.
     method : Method
         The inner method (:data:`calib.methods.METHODS`) that searches on the surrogate, and that

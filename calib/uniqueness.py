@@ -33,8 +33,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .calibrate import make_target
 from .ensemble_jobs import PointJob, Pool, evaluate_point
+from .problem import make_spec, make_target, make_test_params
 from .result import CalibrationResult
 from .settings import Settings
 
@@ -138,7 +138,6 @@ def scan(s: Settings, answer: dict, packing: str | None, *, engine: str = "linea
     from simulators.errors import SimulatorError
 
     from .evaluate import DemEvaluator
-    from .calibrate import make_test_params
     from .scaled import scaled_solve
 
     target = make_target(s)
@@ -177,7 +176,6 @@ def scan(s: Settings, answer: dict, packing: str | None, *, engine: str = "linea
         from simulators.io import load_packing
 
         packing_obj = load_packing(packing)
-    from .calibrate import make_spec
 
     ev = DemEvaluator(simulator=eng, target=target, mode=s.mode, test=make_test_params(s).replace(options=opts),
                       packing=packing_obj, spec=make_spec(s, 1.0, 1.0))

@@ -166,3 +166,20 @@ def test_walk_sees_lazy_and_type_checking_imports(tmp_path):
     assert graph["simulators.d"] == {"calib", "calib.b", "calib.c"}
     assert find_cycle(graph) == ["calib.a", "calib.b", "calib.a"]
 
+
+
+def _reach(graph: dict[str, set[str]], start: str) -> set[str]:
+    seen, todo = set(), [start]
+    while todo:
+        for nxt in graph[todo.pop()] - seen:
+            seen.add(nxt)
+            todo.append(nxt)
+    return seen
+
+
+def test_settings_import_no_behaviour():
+    """Checking a method name and its options needs the method table's names, not the solvers."""
+    reached = _reach(import_graph(), "calib.settings")
+    assert "calib.method_specs" in reached
+    assert not reached & {"calib.methods", "calib.calibrate", "calib.descent", "calib.scaled", "calib.evaluate",
+                          "calib.problem"}, sorted(reached)

@@ -14,7 +14,7 @@ EXAMPLE = """stiffcal calibrate                                   # built-in def
 
 
 from ..export import WRITERS as EXPORT_WRITERS
-from ..methods import METHODS, method_option_fields
+from ..method_specs import METHOD_SPECS, method_option_fields
 
 
 def register(sub) -> None:
@@ -51,8 +51,8 @@ def register(sub) -> None:
     t.add_argument("--beta1", type=float)
     t.add_argument("--beta2", type=float)
     m = p.add_argument_group("method")
-    m.add_argument("--method", choices=tuple(METHODS),
-                   help="; ".join(f"{m.name}: {m.description}" for m in METHODS.values()))
+    m.add_argument("--method", choices=tuple(METHOD_SPECS),
+                   help="; ".join(f"{m.name}: {m.description}" for m in METHOD_SPECS.values()))
     m.add_argument("--mode", choices=("retest", "recompact"))
     m.add_argument("--surrogate", metavar="NAME",
                    help="engine that searches while --simulator judges (two-stage, calib/twostage.py): "
@@ -63,7 +63,7 @@ def register(sub) -> None:
     m.add_argument("--packing-parameter", type=float, help="1/((1-phi) Nc_bar) for --estimate parameter")
     m.add_argument("--guess-convention", choices=("paper", "intrinsic", "plane-strain"))
     m.add_argument("--tol", type=float, help="stop when L (Eq. 35) < tol (default 1e-4)")
-    for meth in METHODS.values():
+    for meth in METHOD_SPECS.values():
         for o in meth.options:
             m.add_argument("--" + o.field.replace("_", "-"), type=float, help=f"{o.help} (--method {meth.name})")
     m.add_argument("--max-evals", type=int)
@@ -234,7 +234,8 @@ def _check_arguments(args) -> None:
 def run(args) -> int:
     from simulators.registry import get_simulator
 
-    from ..calibrate import check_settings, make_target, run_calibration
+    from ..calibrate import check_settings, run_calibration
+    from ..problem import make_target
     from ..errors import UsageError
     from ..result import Status
     from ..runfiles import result_record
@@ -378,7 +379,7 @@ def report_text(result, record: dict, settings, rundir, *, verbose: bool = False
     rundir : RunDirectory
         Its history holds the surrogate's rows (``verbose``).
     """
-    from ..calibrate import make_target
+    from ..problem import make_target
     from ..sensitivity import interval_lines, sensitivity_lines
 
     judge = settings.simulator

@@ -113,3 +113,13 @@ def test_unreachable_targets_refused(kw, msg):
 
     with pytest.raises(CalibError, match=msg.replace("+", r"\+")):
         Target(dim=2, convention="paper", **kw)
+
+
+def test_every_named_method_runs_and_every_run_is_named():
+    """The behaviour-free table (names, options) and the runnable one list the same methods, in order."""
+    from calib.method_specs import METHOD_SPECS
+    from calib.methods import METHODS
+
+    assert list(METHODS) == list(METHOD_SPECS) == ["scaled", "paper"]
+    assert all(METHODS[n].spec is METHOD_SPECS[n] and callable(METHODS[n].run) for n in METHODS)
+    assert [o.field for o in METHODS["paper"].options] == ["alpha_n", "alpha_s", "eta_n", "eta_s"]

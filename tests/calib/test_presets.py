@@ -2,7 +2,7 @@
 
 import pytest
 
-from calib.calibrate import make_target
+from calib.problem import make_target
 from calib.errors import CalibError
 from calib.guess import contact_density_from_parameter, first_guess
 from calib.settings import PRESETS, Settings, from_preset, load_config

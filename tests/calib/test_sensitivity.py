@@ -95,7 +95,7 @@ def test_two_stage_result_carries_the_surrogates_jacobian(packing2d):
     """The judge modelled as a x surrogate (E) and surrogate + b (nu): the judge's Jacobian in
     (ln E, nu) is the surrogate's. Judge here: the linear engine's E* x 1.03 and nu* - 0.01."""
     sim = get_simulator("linear")
-    from calib.calibrate import Prepared, make_spec, make_test_params
+    from calib.problem import Prepared, make_spec, make_test_params
 
     s = Settings(simulator="linear", E=1e8, nu=0.2, tol=1e-6, max_evals=4, options={"reequilibrate": False})
     target = Target(E=1e8, nu=0.2)

@@ -26,7 +26,7 @@ def _synthetic_case(tmp_path, nu_of, convention="paper"):
     sim = synthetic.Synthetic(sigma_E=0.0, sigma_nu=0.0, nu_of=nu_of, convention=convention)
     s = Settings(simulator="synthetic", E=1e7, nu=0.2, n=16, stress=1e5, estimate="parameter",
                  packing_parameter=0.34, surrogate="none", tol=1e-8, convention=convention)
-    from calib.calibrate import make_spec
+    from calib.problem import make_spec
 
     f = tmp_path / "p.npz"
     sim.make_packing(make_spec(s, 1e7, 3e6)).save(f)

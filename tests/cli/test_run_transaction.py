@@ -350,7 +350,7 @@ def test_a_calibration_on_an_engine_that_cannot_pack_compacts_with_numba(tmp_pat
 def test_a_target_warning_is_not_printed_before_a_refusal(tmp_path):
     """paper-1's target (E = 10 x the confining stress) warns when the run starts; refused before, only the error."""
     from calib.diagnostics import target_warnings
-    from calib.calibrate import make_target
+    from calib.problem import make_target
     from calib.settings import from_preset
 
     s = from_preset("paper-1")
