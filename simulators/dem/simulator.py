@@ -65,6 +65,7 @@ class NumbaDEM(Simulator):
         t0 = time.perf_counter()
         x, r, box = generate.random_assembly(spec)
         state = DEMState(x, r, box, spec.material, opts)
+        warmup.settle(spec.dim)  # the step loop comes next: load the background compile's, if one runs
         steps = procedures.compact(
             state, spec.stress, spec.stress_tolerance, spec.unbalanced_tolerance, spec.max_steps,
             opts["check_every"], opts["compaction"], progress)
@@ -93,6 +94,7 @@ class NumbaDEM(Simulator):
         old = packing.material
         start_mat = material.replace(kn=old.kn, ks=old.ks, wall_kn=old.kw)
         state = DEMState.from_packing(packing, start_mat, opts)
+        warmup.settle(packing.dim)
         label = tests[0].name if len(tests) == 1 else "tests"
         ramp_steps = procedures.ramp_stiffness(state, material, stress, opts["ramp_time"],
                                                f"{label} stiffness ramp", progress,

@@ -23,7 +23,6 @@ from ..contacts import ContactList
 from ..errors import BlowUpError
 from ..packing import Material, Packing, particle_volumes
 from . import _kernels as K
-from . import warmup
 from ._neighbours import build_pairs, csr, merge_history_rows, wall_candidates
 from .threads import ThreadGovernor
 
@@ -356,7 +355,6 @@ class DEMState:
             NaN, a particle moving more than a tenth of its radius in one step, or a particle
             outside the box.
         """
-        warmup.settle(self.dim)  # a background compile of the step loop, if one is running
         with self.governor.timed() as chunk, _nthreads(chunk.threads):
             self._run(int(nsteps))
             chunk.steps = int(nsteps)

@@ -6,15 +6,17 @@ order the run needs them: the generator (:mod:`.generate`), the cell-list pair s
 wall kernels it calls). On a machine with a second core, :func:`ahead` starts a background
 Python that compiles the step loop first: it steps a tiny packing whose Verlet list comes from
 scipy (option ``neighbour = "kdtree"``), so it needs none of the cell-list kernels. Numba
-writes what it compiles to its on-disk cache (``NUMBA_CACHE_DIR`` or ``__pycache__``), and when
-this process reaches the step loop it waits for that process (:func:`settle`, called by
-:meth:`.state.DEMState.run`) and numba loads the loop from there instead of compiling it again.
+writes what it compiles to its on-disk cache (``NUMBA_CACHE_DIR`` or ``__pycache__``), and before
+this process reaches the step loop the engine waits for that process (:func:`settle`, called by
+:class:`.simulator.NumbaDEM` once its :class:`~.state.DEMState` is built, before the first step)
+and numba loads the loop from there instead of compiling it again.
 
 Only the cache files are shared. Numba writes each file whole, so a lost race costs one
 compile, never a wrong kernel. Results are unaffected: the kernels are the same functions
 with the same argument types, whoever compiles them. ``STIFFCAL_NO_WARMUP=1`` turns this off.
 
-Run as ``python -m simulators.dem.warmup DIM`` (what :func:`ahead` starts).
+This module is the parent's scheduler only; the background program is
+:mod:`.warmup_child` (``python -m simulators.dem.warmup_child DIM``, what :func:`ahead` starts).
 """
 
 from __future__ import annotations
@@ -22,8 +24,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-
-import numpy as np
 
 _started: set[int] = set()
 _running: dict[int, subprocess.Popen] = {}
@@ -60,7 +60,7 @@ def ahead(dim: int) -> subprocess.Popen | None:
     _started.add(dim)
     if step_loop_cached(dim):
         return None
-    proc = subprocess.Popen([sys.executable, "-m", "simulators.dem.warmup", str(int(dim))],
+    proc = subprocess.Popen([sys.executable, "-m", "simulators.dem.warmup_child", str(int(dim))],
                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, close_fds=True)
     _running[dim] = proc
@@ -76,48 +76,3 @@ def settle(dim: int, timeout: float = 120.0) -> None:
             proc.wait(timeout)
         except subprocess.TimeoutExpired:
             pass
-
-
-def tiny_state(dim: int):
-    """A 3^dim lattice of slightly overlapping particles between walls, listed by scipy.
-
-    Its arrays have the types of every engine run (the state builds them), so what it compiles
-    is what a run loads.
-    """
-    from ..packing import Material
-    from .options import resolve
-    from .state import DEMState
-
-    r = 0.1
-    g = np.stack(np.meshgrid(*[np.arange(3.0)] * dim, indexing="ij"), -1).reshape(-1, dim)
-    x = (g + 0.5) * (2.0 * r * 0.999)
-    box = np.stack([np.zeros(dim), np.full(dim, 3 * 2.0 * r * 0.999)], axis=1)
-    return DEMState(x, np.full(len(x), r), box, Material(kn=1e7, ks=5e6, friction=0.5),
-                    resolve({"neighbour": "kdtree"}))
-
-
-def compile_step_loop(dim: int) -> None:
-    """Compile (or load) the step loop of ``dim`` and the kernels a run calls beside it."""
-    from . import _kernels as K
-
-    s = tiny_state(dim)
-    s.wall_mode[:] = K.WALL_SERVO
-    s.wall_target[:] = 1e5
-    s.run(5)
-    s.affine = True
-    s.run(5)
-    s.balance()
-    s.refresh_forces()
-
-
-def main(argv: list[str] | None = None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    if len(args) != 1 or args[0] not in ("2", "3"):
-        print("usage: python -m simulators.dem.warmup {2,3}", file=sys.stderr)
-        return 2
-    compile_step_loop(int(args[0]))
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -1,4 +1,4 @@
-"""The cold-start warm-up (simulators/dem/warmup.py) compiles the very step loop a run then loads.
+"""The cold-start warm-up (simulators/dem/warmup.py, warmup_child.py) compiles the very step loop a run then loads.
 
 Each process gets a fresh numba cache directory, so what it compiles is what the cache lacked.
 """
@@ -39,7 +39,7 @@ def _env(cache: Path) -> dict:
 def test_the_warmed_step_loop_is_loaded_not_compiled_and_changes_nothing(tmp_path):
     cache = tmp_path / "numba"
     # what ahead() starts in the background on a cold cache
-    subprocess.run([sys.executable, "-m", "simulators.dem.warmup", "2"], env=_env(cache), cwd=ROOT,
+    subprocess.run([sys.executable, "-m", "simulators.dem.warmup_child", "2"], env=_env(cache), cwd=ROOT,
                    check=True, timeout=600)
     out = subprocess.run([sys.executable, "-c", RUN], env=_env(cache), cwd=ROOT, capture_output=True,
                          text=True, timeout=600)
@@ -63,9 +63,9 @@ def test_the_warmed_step_loop_is_loaded_not_compiled_and_changes_nothing(tmp_pat
 
 
 def test_usage_error_and_switch(monkeypatch):
-    from simulators.dem import warmup
+    from simulators.dem import warmup, warmup_child
 
-    assert warmup.main(["4"]) == 2
+    assert warmup_child.main(["4"]) == 2
     monkeypatch.setenv("STIFFCAL_NO_WARMUP", "1")
     monkeypatch.setattr(warmup, "_started", set())
     assert warmup.ahead(2) is None and warmup._started == set()
