@@ -33,6 +33,7 @@ from calib.guess import contact_density_from_parameter, first_guess  # noqa: E40
 from calib.problem import make_spec, make_target  # noqa: E402
 from calib.rundir import RunDirectory  # noqa: E402
 from calib.settings import PAPER_PACKING_PARAMETER, from_preset  # noqa: E402
+from simulators.io import write_npz  # noqa: E402
 from simulators.measure import measure_elastic  # noqa: E402
 from simulators.registry import get_simulator  # noqa: E402
 from simulators.spec import TestParams  # noqa: E402
@@ -68,7 +69,7 @@ def main() -> None:
             make_spec(s, g["kn"], g["ks"]))
         t_pack = time.perf_counter() - t0
         f = os.path.join(tmp, f"{case}.npz")
-        packing.save(f)
+        write_npz(packing, f)
         if a.noise:
             noise(case, s, sim, packing, g, t_pack)
             continue

@@ -24,7 +24,7 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from simulators.measure import measure_elastic  # noqa: E402
-from simulators.io import load_packing  # noqa: E402
+from simulators.io import load_packing, write_npz  # noqa: E402
 from simulators.packing import Material  # noqa: E402
 from simulators.registry import get_simulator  # noqa: E402
 from simulators.spec import PackingSpec, RadiusSpec, TestParams  # noqa: E402
@@ -57,7 +57,7 @@ def main() -> None:
         t = time.perf_counter()
         made = get_simulator(a.maker).make_packing(spec)
         path = a.packing or os.path.join(tempfile.mkdtemp(prefix="bench_cross_"), "packing.npz")
-        made.save(path)
+        write_npz(made, path)
         print(f"# packing: {made.n} discs by {a.maker} in {time.perf_counter() - t:.1f} s, porosity "
               f"{made.porosity:.4f}, box {made.lengths[0]:.3f} x {made.lengths[1]:.3f} m, saved {path}",
               flush=True)

@@ -72,6 +72,7 @@ def one_pack(n: int, threads: int | None, keep: str | None, compaction: str,
              log_path: str | None = None) -> dict:
     from simulators.dem import generate
     from simulators.dem.simulator import NumbaDEM
+    from simulators.io import write_npz
 
     made = _states()
     spec = _spec(n, threads, compaction)
@@ -97,7 +98,7 @@ def one_pack(n: int, threads: int | None, keep: str | None, compaction: str,
     st = made[-1]
     if keep:
         os.makedirs(keep, exist_ok=True)
-        p.save(os.path.join(keep, f"pack_{compaction}_{n}.npz"))
+        write_npz(p, os.path.join(keep, f"pack_{compaction}_{n}.npz"))
     return {"n": n, "seconds": total, "rsa": t_rsa, "steps": int(p.meta["steps"]), "builds": st.rebuilds,
             "refreshes": st.wall_refreshes, "skin": st.skin / st.skin0, "porosity": float(p.porosity),
             "threads": st.threads, "peak_gib": _peak_gib(),

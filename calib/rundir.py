@@ -44,7 +44,7 @@ from typing import Any
 
 from simulators.atomic import atomic_write_text
 from simulators.atomic import os_reason as _why
-from simulators.io import packing_digest as file_sha256
+from simulators.io import packing_digest as file_sha256, write_npz
 
 from .errors import RunDirectoryError
 from .result import HISTORY_COLUMNS, Evaluation
@@ -285,7 +285,7 @@ class RunDirectory:
     def save_packing(self, packing) -> None:
         """Write the run's compacted packing (atomically) and record its hash in the config."""
         try:
-            packing.save(self.packing_file)
+            write_npz(packing, self.packing_file)
         except OSError as exc:
             raise RunDirectoryError(f"cannot write {str(self.packing_file)!r}: {_why(exc)}") from None
         cfg = self.read_config()

@@ -3,8 +3,9 @@
 A packing is the whole mechanical state of an assembly of discs (2D, unit thickness) or spheres
 (3D) between ``2*dim`` rigid, frictionless, axis-aligned walls: positions, radii, velocities,
 spins, wall positions, the contact history (tangential springs) and the material. It is a frozen
-dataclass of numpy arrays, saved to one ``.npz`` so that a packing made by one engine can be
-tested by another (the engines cross-check each other this way).
+dataclass of numpy arrays and knows no file format: :mod:`simulators.io` writes it (one
+``.npz``, :func:`simulators.io.write_npz`, holds all of it) so that a packing made by one engine
+can be tested by another (the engines cross-check each other this way).
 
 Conventions
 -----------
@@ -21,15 +22,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from .errors import SetupError, check_dim, check_positive, check_range
-
-FORMAT_VERSION = 1
 
 
 def particle_volumes(radii: np.ndarray, dim: int) -> np.ndarray:
@@ -310,13 +308,3 @@ class Packing:
     def replace(self, **changes: Any) -> "Packing":
         """Return a copy with ``changes`` applied (validated again)."""
         return dataclasses.replace(self, **changes)
-
-    # ------------------------------------------------------------------ files
-    def save(self, path: str | os.PathLike) -> str:
-        """Write the whole state to exactly ``path`` as ``.npz``, atomically; return the path.
-
-        See :mod:`simulators.io` for this and every other packing format.
-        """
-        from .io.npz import write_npz
-
-        return write_npz(self, path)

@@ -166,9 +166,9 @@ def _is_run_directory(folder: str) -> bool:
 def write_packing_files(packing, output: str, *, text: str | None = None, vtk: str | None = None,
                         lammps: str | None = None) -> dict:
     """Write ``output`` (.npz, exactly that name) and the optional exports; return their paths."""
-    from simulators.io import write_lammps_data, write_text_packing, write_vtk
+    from simulators.io import write_lammps_data, write_npz, write_text_packing, write_vtk
 
-    files = {"packing": packing.save(output)}
+    files = {"packing": write_npz(packing, output)}
     if text:
         files["text"] = write_text_packing(packing, text)
     if lammps:

@@ -13,6 +13,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from simulators.io import write_npz
 from simulators.packing import Material, Packing
 from simulators.spec import PackingSpec, RadiusSpec
 
@@ -65,7 +66,7 @@ def compact(job: PackJob) -> str:
     sim = get_simulator(job.simulator)
     packing = sim.make_packing(job.spec)
     Path(job.path).parent.mkdir(parents=True, exist_ok=True)
-    return packing.save(job.path)  # atomic: a cache file is whole or absent
+    return write_npz(packing, job.path)  # atomic: a cache file is whole or absent
 
 
 def load(path: str | os.PathLike) -> Packing:

@@ -16,10 +16,13 @@ import zipfile
 import numpy as np
 
 from ..errors import PackingFileError, SetupError
-from ..packing import FORMAT_VERSION, Material, Packing, numeric_array
+from ..packing import Material, Packing, numeric_array
 from ..reading import input_path, open_regular
 from ..resources import check_memory
 from ._files import atomic_open
+
+#: Version of the layout :func:`write_npz` writes (the ``format_version`` member).
+FORMAT_VERSION = 1
 
 #: First bytes of every zip archive, hence of every ``.npz``.
 MAGIC = b"PK\x03\x04"
@@ -51,7 +54,7 @@ NPZ_EXPANSION = 3.0
 
 
 def read_npz(path: str | os.PathLike) -> Packing:
-    """Read a packing written by :func:`write_npz` (or :meth:`Packing.save`).
+    """Read a packing written by :func:`write_npz`.
 
     The file must be a regular file; the uncompressed size its zip directory declares is checked
     against the available memory before any array is read (a zip bomb is refused, not inflated).
@@ -85,7 +88,7 @@ def read_npz(path: str | os.PathLike) -> Packing:
     required = ("positions", "radii", "box", "material")
     missing = [k for k in required if k not in data]
     if missing:
-        raise PackingFileError(f"packing file {p!r} lacks {', '.join(missing)}; write it with Packing.save")
+        raise PackingFileError(f"packing file {p!r} lacks {', '.join(missing)}; write it with simulators.io.write_npz")
     try:
         mat = numeric_array("material", data["material"]).reshape(-1)
         if mat.size != 6:

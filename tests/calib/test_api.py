@@ -10,12 +10,13 @@ import calib
 from calib import api
 from calib.errors import CalibError
 from simulators.errors import RunError, SetupError
+from simulators.io import write_npz
 
 
 @pytest.fixture(scope="module")
 def pfile(packing2d, tmp_path_factory):
     f = tmp_path_factory.mktemp("api") / "p.npz"
-    packing2d.save(f)
+    write_npz(packing2d, f)
     return str(f)
 
 

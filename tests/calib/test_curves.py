@@ -8,6 +8,7 @@ import pytest
 from calib import curves, plots
 from calib.cli.main import main
 from calib.result import Evaluation
+from simulators.io import write_npz
 from simulators.measure import measure_elastic
 from simulators.registry import get_simulator
 from simulators.spec import TestParams
@@ -48,7 +49,7 @@ def test_test_and_calibrate_share_one_writer(packing2d, tmp_path, capsys):
     assert plots.write_curves_csv is curves.write_curves_csv
     assert plots.plot_stress_strain is curves.plot_stress_strain
     f = tmp_path / "p.npz"
-    packing2d.save(f)
+    write_npz(packing2d, f)
     rc = main(["test", "--packing", str(f), "--kn", "1e8", "--ks", "5e7", "--simulator", "linear",
                "--out-dir", str(tmp_path / "run"), "--json"])
     assert rc == 0

@@ -9,6 +9,7 @@ from calib.diagnostics import calibration_warnings, guess_warnings
 from calib.guess import first_guess
 from calib.problem import Target
 from calib.settings import PRESETS, Settings
+from simulators.io import write_npz
 from simulators.packing import Material
 from simulators.registry import get_simulator
 from simulators.spec import PackingSpec, RadiusSpec
@@ -26,7 +27,7 @@ def test_guess_clipped_only_outside_the_kinematic_range():
 
 def _calibrate(packing, tmp_path, E):
     f = tmp_path / "p.npz"
-    packing.save(f)
+    write_npz(packing, f)
     s = Settings(**{**PRESETS["default"], "simulator": "linear", "packing": str(f), "E": E, "nu": 0.15,
                     "convention": "intrinsic", "max_evals": 6})
     res, last = run_calibration(s, get_simulator("linear"))

@@ -17,6 +17,7 @@ from calib.calibrate import run_calibration
 from calib.result import Status
 from calib.rundir import RunDirectory
 from calib.settings import Settings
+from simulators.io import write_npz
 from simulators.measure import measure_elastic
 from simulators.packing import Material
 from simulators.registry import get_simulator
@@ -33,7 +34,7 @@ def small_packing(tmp_path_factory):
                        material=Material(kn=1e8, ks=5e7, friction=0.1), stress=STRESS)
     p = sim.make_packing(spec)
     f = tmp_path_factory.mktemp("pk") / "p.npz"
-    p.save(f)
+    write_npz(p, f)
     truth = measure_elastic(sim, p, TestParams(kn=KN_TRUE, ks=KS_TRUE, stress=STRESS), "paper")
     return f, truth
 

@@ -22,6 +22,7 @@ from calib.export import (
     to_yade,
 )
 from calib.export_run import model_from_run
+from simulators.io import write_npz
 
 KN, KS, MU, KW = 1.2345678901e7, 4.5e6, 0.45, 2.0e7
 
@@ -161,7 +162,7 @@ def _run_dir(tmp_path, success=True, packing2d=None):
     (d / "result.json").write_text(json.dumps({"x": {"kn": KN, "ks": KS}, "success": success, "status": 0 if success
                                                else 1, "message": "budget exhausted", "convention": "paper"}))
     if packing2d is not None:
-        packing2d.save(d / "packing.npz")
+        write_npz(packing2d, d / "packing.npz")
     return d
 
 

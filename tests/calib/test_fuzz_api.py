@@ -19,6 +19,7 @@ from homog.errors import HomogError
 from calib.errors import CalibError
 from calib.settings import Settings
 from simulators.errors import RunError, SetupError
+from simulators.io import write_npz
 
 NAMED = (CalibError, SetupError, RunError, HomogError)  # HomogError: e.g. an unknown convention
 
@@ -34,7 +35,7 @@ FUZZ = settings(max_examples=60, deadline=None, derandomize=True,
 @pytest.fixture(scope="module")
 def pfile(packing2d):
     d = tempfile.mkdtemp(prefix="stiffcal-fuzz-api-")
-    return packing2d.save(os.path.join(d, "p.npz"))
+    return write_npz(packing2d, os.path.join(d, "p.npz"))
 
 
 def _call(fn, *args, **kwargs):

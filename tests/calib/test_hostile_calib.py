@@ -13,6 +13,7 @@ from calib.errors import CalibError, RunDirectoryError
 from calib.records import checked_result, read_json_object, stored_fields, stored_settings
 from calib.settings import Settings, load_config
 from simulators.errors import SetupError
+from simulators.io import write_npz
 from simulators.packing import Material, Packing
 
 NAMED = (CalibError, SetupError)
@@ -183,7 +184,7 @@ def test_a_numpy_integer_is_a_valid_integer(packing2d):
 
 def test_api_paths_may_be_pathlike(tmp_path, packing2d):
     f = tmp_path / "p.npz"
-    packing2d.save(f)
+    write_npz(packing2d, f)
     r = api.evaluate(f, 1e8, 5e7, "linear")
     assert r.E == pytest.approx(api.evaluate(packing2d, 1e8, 5e7, "linear").E, rel=1e-12)
 

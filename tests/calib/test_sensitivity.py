@@ -19,6 +19,7 @@ from calib.problem import Target
 from calib.sensitivity import propagate, sensitivity
 from calib.settings import Settings
 from calib.twostage import two_stage
+from simulators.io import write_npz
 from simulators.registry import get_simulator
 
 H = 0.01
@@ -28,7 +29,7 @@ KEYS = ("dKn_dE", "dKs_dE", "dKn_dnu", "dKs_dnu")
 @pytest.fixture(scope="module")
 def case(packing2d, tmp_path_factory):
     f = tmp_path_factory.mktemp("sens") / "p.npz"
-    packing2d.save(f)
+    write_npz(packing2d, f)
     base = dict(simulator="linear", packing=str(f), E=1e8, nu=0.2, stress=1e6, tol=1e-8, max_evals=30,
                 guess_convention="intrinsic", options={"reequilibrate": False})
     sim = get_simulator("linear")

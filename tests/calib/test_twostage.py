@@ -13,6 +13,7 @@ from calib.calibrate import run_calibration
 from calib.result import Status
 from calib.rundir import RunDirectory
 from calib.settings import Settings
+from simulators.io import write_npz
 from simulators.measure import measure_elastic
 from simulators.packing import Material
 from simulators.registry import get_simulator
@@ -32,7 +33,7 @@ def case(request, tmp_path_factory):
                        material=Material(kn=1e8, ks=5e7, friction=0.1))
     p = sim.make_packing(spec)
     f = tmp_path_factory.mktemp("pk") / f"p{dim}.npz"
-    p.save(f)
+    write_npz(p, f)
     truth = measure_elastic(sim, p, TestParams(kn=c["kn"], ks=c["ks"], stress=STRESS), c["conv"])
     return dim, f, truth
 

@@ -15,6 +15,7 @@ import pytest
 from calib.calibrate import run_calibration
 from calib.settings import Settings
 from calib.uniqueness import scan
+from simulators.io import write_npz
 from simulators.packing import Material
 from simulators.registry import get_simulator
 from simulators.spec import PackingSpec, RadiusSpec
@@ -29,7 +30,7 @@ def _synthetic_case(tmp_path, nu_of, convention="paper"):
     from calib.problem import make_spec
 
     f = tmp_path / "p.npz"
-    sim.make_packing(make_spec(s, 1e7, 3e6)).save(f)
+    write_npz(sim.make_packing(make_spec(s, 1e7, 3e6)), f)
     return sim, s, str(f)
 
 
@@ -64,7 +65,7 @@ def test_default_like_case_on_the_linear_engine_has_one_branch(tmp_path):
     spec = PackingSpec(dim=2, n=150, radius=RadiusSpec("mono", 0.1), seed=1, stress=1e6,
                        material=Material(kn=7.6e6, ks=2.5e6, friction=0.1))
     f = tmp_path / "p.npz"
-    get_simulator("numba").make_packing(spec).save(f)
+    write_npz(get_simulator("numba").make_packing(spec), f)
     s = Settings(simulator="linear", packing=str(f), E=1e7, nu=0.2, guess_convention="intrinsic", tol=1e-6)
     res, _ = run_calibration(s, get_simulator("linear"))
     assert res.success

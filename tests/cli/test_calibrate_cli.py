@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from simulators.io import write_npz
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -18,7 +20,7 @@ def _stiffcal(*args):
 
 def test_calibrate_json_and_run_directory(tmp_path, packing2d):
     f = tmp_path / "p.npz"
-    packing2d.save(f)
+    write_npz(packing2d, f)
     out_dir = tmp_path / "run"
     # the exact linear engine on a real packing: a full run in seconds
     out = _stiffcal("calibrate", "--simulator", "linear", "--packing", str(f), "--dim", "2", "--E", "2e7",

@@ -40,6 +40,7 @@ _PACKING = {}
 def _packing_file(folder: str) -> str:
     """A small valid packing (made once, copied into each example's folder)."""
     if "path" not in _PACKING:
+        from simulators.io import write_npz
         from simulators.packing import Material
         from simulators.registry import get_simulator
         from simulators.spec import PackingSpec, RadiusSpec
@@ -48,7 +49,7 @@ def _packing_file(folder: str) -> str:
                            material=Material(kn=1e7, ks=5e6, friction=0.1))
         d = tempfile.mkdtemp(prefix="stiffcal-fuzz-")
         _PACKING["path"] = os.path.join(d, "p.npz")
-        get_simulator("numba").make_packing(spec).save(_PACKING["path"])
+        write_npz(get_simulator("numba").make_packing(spec), _PACKING["path"])
     dst = os.path.join(folder, "given.npz")
     shutil.copy(_PACKING["path"], dst)
     return dst

@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from simulators.io import write_npz
+
 ROOT = Path(__file__).resolve().parents[2]
 PLUGIN = ROOT / "examples" / "stiffcal-affine"
 
@@ -70,7 +72,7 @@ def test_plugin_runs_through_the_cli(installed_plugin, packing2d, tmp_path):
     from simulators.contacts import contacts_from_geometry
 
     f = tmp_path / "p.npz"
-    packing2d.save(f)
+    write_npz(packing2d, f)
     out = _stiffcal("test", "--simulator", "affine", "--packing", str(f), "--kn", "1e8", "--ks", "5e7",
                     "--convention", "intrinsic", "--out-dir", str(tmp_path / "t"), "--json", "--quiet",
                     env=installed_plugin)

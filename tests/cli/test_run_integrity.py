@@ -19,6 +19,7 @@ import pytest
 
 from calib.rundir import RunDirectory
 from simulators.atomic import atomic_open
+from simulators.io import write_npz
 
 ROOT = Path(__file__).resolve().parents[2]
 LINEAR = ("--simulator", "linear", "--E", "2e7", "--nu", "0.15", "--convention", "intrinsic")
@@ -38,7 +39,7 @@ def _rows(run: Path) -> list[dict]:
 def specimen(tmp_path, packing2d):
     f = tmp_path / "w1" / "p.npz"
     f.parent.mkdir()
-    packing2d.save(f)
+    write_npz(packing2d, f)
     return f
 
 
@@ -60,7 +61,7 @@ def test_resume_refuses_a_changed_packing(specimen, tmp_path, packing3d):
     run = tmp_path / "r"
     assert _stiffcal("calibrate", *LINEAR, "--packing", str(specimen), "-o", str(run), "--quiet").returncode == 0
     n_rows = len(_rows(run))
-    packing3d.save(specimen)  # another packing under the same name
+    write_npz(packing3d, specimen)  # another packing under the same name
     out = _stiffcal("calibrate", "--resume", str(run), "--quiet")
     assert out.returncode == 2 and "changed since the run started" in out.stderr, out.stderr
     assert out.stderr.count("\n") == 1 and "Traceback" not in out.stderr

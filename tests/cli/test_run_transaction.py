@@ -17,6 +17,7 @@ import pytest
 from calib.errors import RunDirectoryError
 from calib.rundir import RunDirectory
 from calib.runlock import RunLock
+from simulators.io import write_npz
 
 ROOT = Path(__file__).resolve().parents[2]
 LINEAR = ("--simulator", "linear", "--E", "2e7", "--nu", "0.15", "--convention", "intrinsic")
@@ -41,7 +42,7 @@ def _one_line(out) -> str:
 @pytest.fixture()
 def specimen(tmp_path, packing2d):
     f = tmp_path / "p.npz"
-    packing2d.save(f)
+    write_npz(packing2d, f)
     return f
 
 

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from simulators.io import write_npz
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -54,7 +56,7 @@ def test_bad_uncertainty_options_are_one_line_and_exit_2(tmp_path, args, says):
 
 def test_seeds_refuse_a_packing_file(tmp_path, packing2d):
     f = tmp_path / "p.npz"
-    packing2d.save(f)
+    write_npz(packing2d, f)
     r = _stiffcal("calibrate", "--simulator", "linear", "--packing", str(f), "--seeds", "1-2", "-o",
                   str(tmp_path / "x"), "--quiet")
     assert r.returncode == 2 and "packing" in r.stderr and not (tmp_path / "x").exists()
@@ -62,7 +64,7 @@ def test_seeds_refuse_a_packing_file(tmp_path, packing2d):
 
 def test_target_sd_and_probe_on_a_single_run(tmp_path, packing2d):
     f = tmp_path / "p.npz"
-    packing2d.save(f)
+    write_npz(packing2d, f)
     r = _stiffcal("calibrate", "--simulator", "linear", "--packing", str(f), "--E", "1e8", "--nu", "0.2",
                   "--option", "reequilibrate=false", "--sensitivity", "probe", "--target-sd", "5e6,0.01", "-o",
                   str(tmp_path / "r"), "--json", "--quiet")
@@ -75,7 +77,7 @@ def test_target_sd_and_probe_on_a_single_run(tmp_path, packing2d):
 
 def test_calibrate_scan_and_the_scan_command(tmp_path, packing2d):
     f = tmp_path / "p.npz"
-    packing2d.save(f)
+    write_npz(packing2d, f)
     out = tmp_path / "r"
     r = _stiffcal("calibrate", "--simulator", "linear", "--packing", str(f), "--E", "1e8", "--nu", "0.2",
                   "--option", "reequilibrate=false", "--scan", "--scan-points", "6", "--scan-range", "0.1,30",

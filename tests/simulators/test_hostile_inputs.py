@@ -12,7 +12,7 @@ from scipy.spatial import cKDTree
 
 from simulators.contacts import coincident_centres, overlapping_pairs
 from simulators.errors import PackingFileError, SetupError
-from simulators.io import load_packing, packing_digest
+from simulators.io import load_packing, packing_digest, write_npz
 from simulators.packing import Material, Packing
 from simulators.reading import read_bytes, read_text
 from simulators.resources import check_pair_memory
@@ -136,7 +136,7 @@ def test_malformed_npz_records_name_the_array(tmp_path, case):
 
 def test_a_zip_bomb_is_refused_before_it_is_inflated(tmp_path, monkeypatch):
     f = tmp_path / "p.npz"
-    _lattice().save(f)
+    write_npz(_lattice(), f)
     import simulators.resources as res
 
     inflated = sum(i.file_size for i in __import__("zipfile").ZipFile(f).infolist())

@@ -13,6 +13,7 @@ from simulators.io import (
     kn_from_stress,
     load_packing,
     packing_digest,
+    write_npz,
     write_packing,
 )
 from simulators.packing import Material, Packing
@@ -52,7 +53,7 @@ def test_round_trip_positions_radii_box(tmp_path, dim, fmt):
 
 def test_npz_is_written_to_exactly_the_given_name(tmp_path):
     p = _random_packing(2)
-    assert p.save(tmp_path / "p.dat") == str(tmp_path / "p.dat")
+    assert write_npz(p, tmp_path / "p.dat") == str(tmp_path / "p.dat")
     assert sorted(os.listdir(tmp_path)) == ["p.dat"] and detect_format(tmp_path / "p.dat") == "npz"
     assert _same(load_packing(tmp_path / "p.dat").positions, p.positions)
 
@@ -61,9 +62,9 @@ def test_digest_changes_with_the_content(tmp_path):
     import hashlib
 
     p = _random_packing(2)
-    p.save(tmp_path / "a.npz")
+    write_npz(p, tmp_path / "a.npz")
     assert packing_digest(tmp_path / "a.npz") == hashlib.sha256((tmp_path / "a.npz").read_bytes()).hexdigest()
-    p.replace(radii=p.radii * 1.01).save(tmp_path / "b.npz")
+    write_npz(p.replace(radii=p.radii * 1.01), tmp_path / "b.npz")
     assert packing_digest(tmp_path / "a.npz") != packing_digest(tmp_path / "b.npz")
 
 
@@ -266,7 +267,7 @@ def test_files_that_are_no_packing(tmp_path):
     with pytest.raises(SetupError, match="lo < hi"):
         load_packing(tmp_path / "p.txt", box=[0, 1, 1, 0])
     p = _random_packing(2)
-    p.save(tmp_path / "p.npz")
+    write_npz(p, tmp_path / "p.npz")
     with pytest.raises(SetupError, match="holds its own box"):
         load_packing(tmp_path / "p.npz", box=[0, 1, 0, 1])
 
@@ -284,7 +285,7 @@ def test_writes_are_atomic(tmp_path, monkeypatch):
 
     monkeypatch.setattr(np, "savez_compressed", fail)
     with pytest.raises(RuntimeError):
-        p.save(target)
+        write_npz(p, target)
     assert target.read_text() == "old" and os.listdir(tmp_path) == ["p.npz"]  # untouched, no temporary left
 
 

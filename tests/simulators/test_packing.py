@@ -7,7 +7,7 @@ import pytest
 
 from simulators.contacts import contacts_from_geometry, packing_stats
 from simulators.errors import PackingFileError, SetupError
-from simulators.io import load_packing
+from simulators.io import load_packing, write_npz
 from simulators.packing import Material, Packing
 
 
@@ -26,7 +26,7 @@ def test_save_load_round_trip_is_exact(tmp_path):
                   contact_pairs=np.array([[0, 1], [2, -1]]), contact_shear=np.array([[1.0, 2.0], [3.0, 4.0]]),
                   meta={"seed": 3, "engine": "test"})
     f = tmp_path / "p.npz"
-    p.save(f)
+    write_npz(p, f)
     q = load_packing(f)
     for name in ("positions", "radii", "box", "velocities", "spins", "contact_pairs", "contact_shear"):
         assert np.array_equal(getattr(p, name), getattr(q, name)), name

@@ -8,7 +8,7 @@ from simulators.contacts import contacts_from_geometry
 from simulators.dem.simulator import NumbaDEM
 from simulators.errors import ConvergenceError, SetupError
 from simulators.measure import measure_elastic
-from simulators.io import load_packing
+from simulators.io import load_packing, write_npz
 from simulators.packing import Material
 from simulators.registry import get_simulator
 from simulators.spec import PackingSpec, RadiusSpec, TestParams
@@ -61,7 +61,7 @@ def test_bad_option_is_named():
 
 def test_saved_packing_keeps_full_state(tmp_path, packing2d):
     path = tmp_path / "p.npz"
-    packing2d.save(path)
+    write_npz(packing2d, path)
     q = load_packing(path)
     for f in ("positions", "velocities", "spins", "contact_pairs", "contact_shear", "box"):
         assert np.array_equal(getattr(packing2d, f), getattr(q, f)), f

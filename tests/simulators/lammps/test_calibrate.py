@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from simulators.io import write_npz
+
 pytest.importorskip("lammps")
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -14,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[3]
 
 def test_calibrate_with_lammps_converges(tmp_path, packing2d):
     f = tmp_path / "p.npz"
-    packing2d.save(f)
+    write_npz(packing2d, f)
     # a target near what LAMMPS gives this packing at Kn = 1.3e8, Ks = 4e7: reachable, and a few
     # evaluations from the analytical first guess
     out = subprocess.run(

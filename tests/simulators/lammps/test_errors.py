@@ -5,6 +5,7 @@ import pytest
 pytest.importorskip("lammps")
 
 from simulators.errors import BlowUpError, ConvergenceError, RunError, SetupError  # noqa: E402
+from simulators.io import write_npz  # noqa: E402
 from simulators.lammps.errors import (  # noqa: E402
     LammpsBlowUpError,
     LammpsLaunchError,
@@ -71,7 +72,7 @@ def test_a_worker_whose_stiffcal_process_dies_stops(tmp_path, packing2d):
     import time
 
     f = tmp_path / "p.npz"
-    packing2d.save(f)
+    write_npz(packing2d, f)
     code = ("import sys; from simulators.io import load_packing; from simulators.lammps.simulator import LammpsDEM; "
             "from simulators.spec import TestParams; "
             f"LammpsDEM().run_test(load_packing({str(f)!r}), 'fixed_lateral', "

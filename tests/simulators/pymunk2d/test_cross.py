@@ -9,7 +9,7 @@ on nu from the two slopes (Eq. 27) and on nu from the lateral strain.
 import pytest
 
 from simulators.measure import measure_elastic
-from simulators.io import load_packing
+from simulators.io import load_packing, write_npz
 from simulators.packing import Material
 from simulators.registry import get_simulator
 from simulators.spec import PackingSpec, RadiusSpec, TestParams
@@ -24,7 +24,7 @@ def saved(tmp_path_factory):
     spec = PackingSpec(n=300, radius=RadiusSpec("mono", 0.1), seed=5,
                        material=Material(kn=1e8, ks=5e7, friction=0.1))
     path = tmp_path_factory.mktemp("cross") / "p300.npz"
-    get_simulator("numba").make_packing(spec).save(path)
+    write_npz(get_simulator("numba").make_packing(spec), path)
     return path
 
 

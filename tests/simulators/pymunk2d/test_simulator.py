@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from simulators.errors import ConvergenceError, SetupError, UnsupportedError
-from simulators.io import load_packing
+from simulators.io import load_packing, write_npz
 from simulators.packing import Material
 from simulators.pymunk2d.servo import wall_stresses
 from simulators.pymunk2d.simulator import PymunkDEM
@@ -51,7 +51,7 @@ def test_same_seed_same_packing(packed):
 
 def test_saved_packing_keeps_the_shear_history(packed, tmp_path):
     p = tmp_path / "p.npz"
-    packed.save(p)
+    write_npz(packed, p)
     back = load_packing(p)
     np.testing.assert_array_equal(back.contact_shear, packed.contact_shear)
     # a world built from the file exports the same state (history carried in its scalar form)
