@@ -70,7 +70,7 @@ def _states():
 
 def one_pack(n: int, threads: int | None, keep: str | None, compaction: str,
              log_path: str | None = None) -> dict:
-    from simulators.dem import generate
+    from simulators import generate
     from simulators.dem.simulator import NumbaDEM
     from simulators.io import write_npz
 

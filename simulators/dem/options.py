@@ -1,5 +1,9 @@
 """Engine options of the numba DEM (``spec.options`` / ``params.options``) and their defaults.
 
+The options of the paper's procedure (``dt_safety``, ``dt``, ``servo_*``, ``check_every``,
+``eq_*``, ``ramp_time``, ``load_time``, ``samples``) are :mod:`simulators.procedure_options`'s,
+shared with the LAMMPS engine; the others are this engine's own.
+
 =====================  =========  ===========================================================
 option                 default    meaning
 =====================  =========  ===========================================================
@@ -48,51 +52,22 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from ..errors import SetupError, check_positive, check_range
+from ..errors import SetupError, check_range
+from ..procedure_options import PROCEDURE_DEFAULTS, check_procedure
 
+#: Every option with its default, the paper's procedure's (:mod:`simulators.procedure_options`,
+#: shared with the LAMMPS engine) and this engine's own, in this order (how they are listed and
+#: stored in a packing's meta).
 DEFAULTS: dict[str, Any] = {
-    "dt_safety": 0.2,
-    "dt": None,
+    "dt_safety": PROCEDURE_DEFAULTS["dt_safety"],
+    "dt": PROCEDURE_DEFAULTS["dt"],
     "mass_scale": 1.0,
     "neighbour": "cells",
     "skin": 0.1,
     "compaction": "walls",
     "threads": None,
-    "servo_gain": 0.5,
-    "servo_vmax": 0.01,
-    "check_every": 200,
-    "eq_stress_tol": 1e-4,
-    "eq_unbalanced_tol": 1e-5,
-    "eq_min_steps": 1000,
-    "eq_max_steps": 400_000,
-    "ramp_time": 50.0,
-    "load_time": 40.0,
-    "samples": 60,
+    **{k: v for k, v in PROCEDURE_DEFAULTS.items() if k not in ("dt_safety", "dt")},
 }
-
-
-#: The paper's procedure (servo walls, equilibrium criteria, stiffness ramp, loading): options
-#: every engine that runs it takes with the same meaning and defaults (numba, lammps).
-PROCEDURE_KEYS = ("dt_safety", "dt", "servo_gain", "servo_vmax", "check_every", "eq_stress_tol",
-                  "eq_unbalanced_tol", "eq_min_steps", "eq_max_steps", "ramp_time", "load_time", "samples")
-PROCEDURE_DEFAULTS: dict[str, Any] = {k: DEFAULTS[k] for k in PROCEDURE_KEYS}
-
-
-def check_procedure(opts: dict[str, Any]) -> None:
-    """Range checks of the :data:`PROCEDURE_KEYS` in ``opts`` (raise :class:`SetupError` by name)."""
-    check_range("dt_safety", opts["dt_safety"], 1e-6, 10.0)
-    if opts["dt"] is not None:
-        check_positive("dt", opts["dt"])
-    check_range("servo_gain", opts["servo_gain"], 1e-4, 1.0)
-    check_positive("servo_vmax", opts["servo_vmax"])
-    check_range("check_every", opts["check_every"], 1, 1e7)
-    check_positive("eq_stress_tol", opts["eq_stress_tol"])
-    check_positive("eq_unbalanced_tol", opts["eq_unbalanced_tol"])
-    check_range("eq_max_steps", opts["eq_max_steps"], 1, 1e10)
-    check_range("eq_min_steps", opts["eq_min_steps"], 0, 1e10)
-    check_positive("load_time", opts["load_time"])
-    check_positive("ramp_time", opts["ramp_time"])
-    check_range("samples", opts["samples"], 4, 100000)
 
 
 def resolve(options: Mapping[str, Any] | None) -> dict[str, Any]:

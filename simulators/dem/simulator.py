@@ -2,7 +2,7 @@
 
 What it does with a packing (Section 3.1-3.2 of Qu et al. 2019):
 
-1. ``make_packing``: a random non-overlapping cloud (:mod:`.generate`) compacted isotropically by
+1. ``make_packing``: a random non-overlapping cloud (:mod:`simulators.generate`) compacted isotropically by
    servo walls at the spec's stiffnesses and *initial* friction (:func:`.procedures.equilibrate`).
 2. ``run_tests``: the test's Kn, Ks, friction, damping and wall stiffness are set on the particles
    and on every existing contact (normal forces follow ``Kn * overlap`` at once; stored shear
@@ -24,12 +24,13 @@ import time
 
 
 from ..contacts import packing_stats
+from ..generate import random_assembly
 from ..interface import Simulator
 from ..labtests import LabTest
 from ..packing import Packing
 from ..results import TestOutcome
 from ..spec import PackingSpec, ProgressFn, TestParams
-from . import generate, procedures, warmup
+from . import procedures, warmup
 from .options import resolve
 from .state import DEMState
 
@@ -63,7 +64,7 @@ class NumbaDEM(Simulator):
 
     def _make_packing(self, spec: PackingSpec, opts: dict, progress: ProgressFn | None) -> Packing:
         t0 = time.perf_counter()
-        x, r, box = generate.random_assembly(spec)
+        x, r, box = random_assembly(spec)
         state = DEMState(x, r, box, spec.material, opts)
         warmup.settle(spec.dim)  # the step loop comes next: load the background compile's, if one runs
         steps = procedures.compact(

@@ -1,7 +1,7 @@
 """Cold start: compile the step loop in a second process while this one compiles the rest.
 
 A fresh install compiles the numba kernels on its first run, one function at a time, in the
-order the run needs them: the generator (:mod:`.generate`), the cell-list pair search
+order the run needs them: the generator (:mod:`simulators.generate`), the cell-list pair search
 (:mod:`._neighbours`), then the step loop (``_kernels.RUN[dim]`` with the force, integration and
 wall kernels it calls). On a machine with a second core, :func:`ahead` starts a background
 Python that compiles the step loop first: it steps a tiny packing whose Verlet list comes from

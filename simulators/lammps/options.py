@@ -1,7 +1,8 @@
 """Engine options of the LAMMPS engine (``spec.options`` / ``params.options``) and their defaults.
 
-The physics options mean what they mean for the numba engine (``simulators/dem/options.py``)
-and have its defaults, so one set of tolerances gives the same procedure in both engines.
+The procedure's options mean what they mean for the numba engine and have the same defaults
+(both take them from ``simulators/procedure_options.py``), so one set of tolerances gives the
+same procedure in both engines.
 
 =====================  =========  ===========================================================
 option                 default    meaning
@@ -41,14 +42,14 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from ..dem.options import PROCEDURE_DEFAULTS, check_procedure
 from ..errors import SetupError, check_positive, check_range
+from ..procedure_options import PROCEDURE_DEFAULTS, check_procedure
 
 DEFAULTS: dict[str, Any] = {
     "ranks": 1,
     "mpirun": None,
     "mpi_args": "",
-    **PROCEDURE_DEFAULTS,  # the numba engine's procedure options, same meaning and defaults
+    **PROCEDURE_DEFAULTS,  # the paper's procedure, as in the numba engine: same meaning and defaults
     "skin": 0.3,
     "timeout": None,
     "stall_timeout": 900.0,

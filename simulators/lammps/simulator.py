@@ -2,7 +2,7 @@
 
 What it does with a packing (the numba engine's procedure, ``docs/dem.md``; ``docs/lammps.md``):
 
-1. ``make_packing``: the numba engine's seeded random cloud (:func:`simulators.dem.generate.random_assembly`,
+1. ``make_packing``: the numba engine's seeded random cloud (:func:`simulators.generate.random_assembly`,
    so one seed gives one initial cloud in both engines), compacted in LAMMPS by servo walls at
    the spec's stiffnesses and *initial* friction.
 2. ``run_tests``: the test material is set (Ks, friction, damping at once; Kn and Kw ramped if
@@ -139,10 +139,10 @@ class LammpsDEM(Simulator):
     def make_packing(self, spec: PackingSpec, progress: ProgressFn | None = None) -> Packing:
         self.check_dim(spec.dim)
         opts = resolve(spec.options)
-        from ..dem import generate
+        from ..generate import random_assembly
 
         t0 = time.perf_counter()
-        x, r, box = generate.random_assembly(spec)
+        x, r, box = random_assembly(spec)
         mat = spec.material
         law = _law(mat, opts, _masses(spec.dim, r, mat.density), float(r.mean()))
         job = _job("pack", spec.dim, r, mat.density, box, opts, law)

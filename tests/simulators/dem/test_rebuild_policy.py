@@ -16,7 +16,7 @@ from scipy.spatial import cKDTree
 
 from simulators.dem import _kernels as K
 from simulators.dem.options import resolve
-from simulators.dem.generate import random_assembly
+from simulators.generate import random_assembly
 from simulators.dem.simulator import NumbaDEM
 from simulators.dem.state import DEMState
 from simulators.packing import Material

@@ -12,7 +12,7 @@ pytest.importorskip("lammps")
 
 import simulators.lammps.simulator as lsim  # noqa: E402
 from simulators.contacts import contacts_from_geometry, packing_stats  # noqa: E402
-from simulators.dem import generate  # noqa: E402
+from simulators import generate  # noqa: E402
 from simulators.dem.simulator import NumbaDEM  # noqa: E402
 from simulators.io import load_packing, write_lammps_data  # noqa: E402
 from simulators.measure import measure_elastic  # noqa: E402

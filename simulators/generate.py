@@ -5,17 +5,19 @@ inside), a trial being rejected if it overlaps a particle already placed. Every 
 comes from ``numpy.random.default_rng(seed)``, so a seed gives one assembly. RSA jams at a
 solid fraction of about 0.547 (2D) and 0.38 (3D), so the loose cloud must be looser than that:
 the default initial porosity is 0.6 in 2D and 0.7 in 3D.
+
+The paper's procedure starts from this cloud in every engine that runs it (numba, LAMMPS), so
+one seed gives one initial cloud in each.
 """
 
 from __future__ import annotations
 
-
 import numpy as np
 from numba import njit
 
-from ..errors import SetupError
-from ..packing import solid_volume
-from ..spec import PackingSpec
+from .errors import SetupError
+from .packing import solid_volume
+from .spec import PackingSpec
 
 DEFAULT_POROSITY = {2: 0.6, 3: 0.7}
 _MAX_TRIALS = 20000
