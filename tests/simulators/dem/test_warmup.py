@@ -79,3 +79,26 @@ def test_settle_waits_for_the_background_compile():
     warmup.settle(3)
     assert proc.returncode == 0 and 3 not in warmup._running
     warmup.settle(3)  # nothing running: returns at once
+
+
+def test_the_engine_waits_for_the_background_compile_before_stepping():
+    """The wait is the engine's (DEMState knows nothing of processes): a make_packing of 2D waits
+    for a background process of 2D this process started, and leaves one of 3D running."""
+    from simulators.dem import warmup
+    from simulators.dem.simulator import NumbaDEM
+    from simulators.packing import Material
+    from simulators.spec import PackingSpec, RadiusSpec
+
+    two = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(0.5)"])
+    three = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    warmup._running.update({2: two, 3: three})
+    try:
+        spec = PackingSpec(dim=2, n=12, radius=RadiusSpec("mono", 0.1), seed=4,
+                           material=Material(kn=1e7, ks=5e6, friction=0.3))
+        NumbaDEM().make_packing(spec)
+        assert two.returncode == 0 and 2 not in warmup._running
+        assert three.poll() is None and warmup._running[3] is three
+    finally:
+        warmup._running.pop(3, None)
+        three.kill()
+        three.wait()
