@@ -81,7 +81,7 @@ def test_settle_waits_for_the_background_compile():
     warmup.settle(3)  # nothing running: returns at once
 
 
-def test_the_engine_waits_for_the_background_compile_before_stepping():
+def test_the_engine_waits_for_the_background_compile_before_stepping(monkeypatch):
     """The wait is the engine's (DEMState knows nothing of processes): a make_packing of 2D waits
     for a background process of 2D this process started, and leaves one of 3D running."""
     from simulators.dem import warmup
@@ -89,6 +89,7 @@ def test_the_engine_waits_for_the_background_compile_before_stepping():
     from simulators.packing import Material
     from simulators.spec import PackingSpec, RadiusSpec
 
+    monkeypatch.setenv("STIFFCAL_NO_WARMUP", "1")  # the engine starts none of its own: these play that part
     two = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(0.5)"])
     three = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
     warmup._running.update({2: two, 3: three})
