@@ -28,11 +28,12 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from calib.calibrate import make_spec, run_calibration  # noqa: E402
+from calib.calibrate import run_calibration  # noqa: E402
 from calib.guess import contact_density_from_parameter, first_guess  # noqa: E402
-from calib.calibrate import make_target  # noqa: E402
+from calib.problem import make_spec, make_target  # noqa: E402
 from calib.rundir import RunDirectory  # noqa: E402
 from calib.settings import PAPER_PACKING_PARAMETER, from_preset  # noqa: E402
+from simulators.io import write_npz  # noqa: E402
 from simulators.measure import measure_elastic  # noqa: E402
 from simulators.registry import get_simulator  # noqa: E402
 from simulators.spec import TestParams  # noqa: E402
@@ -68,7 +69,7 @@ def main() -> None:
             make_spec(s, g["kn"], g["ks"]))
         t_pack = time.perf_counter() - t0
         f = os.path.join(tmp, f"{case}.npz")
-        packing.save(f)
+        write_npz(packing, f)
         if a.noise:
             noise(case, s, sim, packing, g, t_pack)
             continue
@@ -85,7 +86,7 @@ def main() -> None:
                       f"L={res.fun:.3e} Kn={res.x['kn']:.6g} Ks={res.x['ks']:.6g} E={h.E:.6g} nu={h.nu:.4f} "
                       f"pack_s={t_pack:.1f} calib_s={dt:.1f}", flush=True)
                 if a.confirm:
-                    from calib.calibrate import make_target as _mt
+                    from calib.problem import make_target as _mt
 
                     c = measure_elastic(get_simulator(a.confirm), packing,
                                         TestParams(kn=res.x["kn"], ks=res.x["ks"], stress=s.stress), _mt(s).convention)

@@ -17,6 +17,7 @@ import pytest
 from calib.errors import RunDirectoryError
 from calib.rundir import RunDirectory
 from calib.runlock import RunLock
+from simulators.io import write_npz
 
 ROOT = Path(__file__).resolve().parents[2]
 LINEAR = ("--simulator", "linear", "--E", "2e7", "--nu", "0.15", "--convention", "intrinsic")
@@ -41,7 +42,7 @@ def _one_line(out) -> str:
 @pytest.fixture()
 def specimen(tmp_path, packing2d):
     f = tmp_path / "p.npz"
-    packing2d.save(f)
+    write_npz(packing2d, f)
     return f
 
 
@@ -350,7 +351,7 @@ def test_a_calibration_on_an_engine_that_cannot_pack_compacts_with_numba(tmp_pat
 def test_a_target_warning_is_not_printed_before_a_refusal(tmp_path):
     """paper-1's target (E = 10 x the confining stress) warns when the run starts; refused before, only the error."""
     from calib.diagnostics import target_warnings
-    from calib.calibrate import make_target
+    from calib.problem import make_target
     from calib.settings import from_preset
 
     s = from_preset("paper-1")

@@ -1,4 +1,4 @@
-"""The cold-start warm-up (simulators/dem/warmup.py) compiles the very step loop a run then loads.
+"""The cold-start warm-up (simulators/dem/warmup.py, warmup_child.py) compiles the very step loop a run then loads.
 
 Each process gets a fresh numba cache directory, so what it compiles is what the cache lacked.
 """
@@ -39,7 +39,7 @@ def _env(cache: Path) -> dict:
 def test_the_warmed_step_loop_is_loaded_not_compiled_and_changes_nothing(tmp_path):
     cache = tmp_path / "numba"
     # what ahead() starts in the background on a cold cache
-    subprocess.run([sys.executable, "-m", "simulators.dem.warmup", "2"], env=_env(cache), cwd=ROOT,
+    subprocess.run([sys.executable, "-m", "simulators.dem.warmup_child", "2"], env=_env(cache), cwd=ROOT,
                    check=True, timeout=600)
     out = subprocess.run([sys.executable, "-c", RUN], env=_env(cache), cwd=ROOT, capture_output=True,
                          text=True, timeout=600)
@@ -63,9 +63,9 @@ def test_the_warmed_step_loop_is_loaded_not_compiled_and_changes_nothing(tmp_pat
 
 
 def test_usage_error_and_switch(monkeypatch):
-    from simulators.dem import warmup
+    from simulators.dem import warmup, warmup_child
 
-    assert warmup.main(["4"]) == 2
+    assert warmup_child.main(["4"]) == 2
     monkeypatch.setenv("STIFFCAL_NO_WARMUP", "1")
     monkeypatch.setattr(warmup, "_started", set())
     assert warmup.ahead(2) is None and warmup._started == set()
@@ -79,3 +79,27 @@ def test_settle_waits_for_the_background_compile():
     warmup.settle(3)
     assert proc.returncode == 0 and 3 not in warmup._running
     warmup.settle(3)  # nothing running: returns at once
+
+
+def test_the_engine_waits_for_the_background_compile_before_stepping(monkeypatch):
+    """The wait is the engine's (DEMState knows nothing of processes): a make_packing of 2D waits
+    for a background process of 2D this process started, and leaves one of 3D running."""
+    from simulators.dem import warmup
+    from simulators.dem.simulator import NumbaDEM
+    from simulators.packing import Material
+    from simulators.spec import PackingSpec, RadiusSpec
+
+    monkeypatch.setenv("STIFFCAL_NO_WARMUP", "1")  # the engine starts none of its own: these play that part
+    two = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(0.5)"])
+    three = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    warmup._running.update({2: two, 3: three})
+    try:
+        spec = PackingSpec(dim=2, n=12, radius=RadiusSpec("mono", 0.1), seed=4,
+                           material=Material(kn=1e7, ks=5e6, friction=0.3))
+        NumbaDEM().make_packing(spec)
+        assert two.returncode == 0 and 2 not in warmup._running
+        assert three.poll() is None and warmup._running[3] is three
+    finally:
+        warmup._running.pop(3, None)
+        three.kill()
+        three.wait()
