@@ -17,7 +17,7 @@ from dataclasses import replace
 
 from simulators.contacts import packing_stats
 from simulators.diagnostics import FALLBACKS, fallback_warnings
-from simulators.errors import RunError, SimulatorError, UnsupportedError
+from simulators.errors import RunError, SimulatorError
 from simulators.interface import Simulator
 from simulators.measure import ELASTIC
 from simulators.io import load_packing as read_packing

@@ -43,7 +43,6 @@ def packing_file_settings(over: dict, stress_name: str = "stress") -> dict:
                          "stress it is held at, Pa): a file made by another code does not record it")
     pk = load_packing(path, box=over.get("box"), stress=over.get("stress"), dim=over.get("dim"))
     out = dict(over, packing=os.path.abspath(path))
-    out.setdefault("dim", pk.dim)
     if out.get("dim") is None:
         out["dim"] = pk.dim
     if out.get("stress") is None and pk.stress > 0:

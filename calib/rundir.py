@@ -225,14 +225,9 @@ class RunDirectory:
             raise RunDirectoryError(f"{str(self.path)!r} is not a stiffcal run directory (no config.json)")
         from .records import read_json_object
 
-        try:  # a regular file of bounded size (a FIFO would block), any nesting depth refused by name
-            cfg = read_json_object(self.config_file, "config file")
-        except RunDirectoryError as exc:
-            if "not a JSON object" in str(exc) or "holds a JSON" in str(exc):
-                raise RunDirectoryError(f"{str(self.config_file)!r} holds no 'settings' object; it was not "
-                                        "written by stiffcal calibrate") from None
-            raise
-        if not isinstance(cfg, dict) or not isinstance(cfg.get("settings"), dict):
+        # a regular file of bounded size (a FIFO would block), a JSON object, any nesting refused by name
+        cfg = read_json_object(self.config_file, "config file")
+        if not isinstance(cfg.get("settings"), dict):
             raise RunDirectoryError(f"{str(self.config_file)!r} holds no 'settings' object; it was not "
                                     "written by stiffcal calibrate")
         for key, kind in (("inputs", dict), ("run_id", str), ("case", str)):

@@ -144,7 +144,6 @@ def _check_writable(opt: str, path: str, folder: str) -> None:
         from simulators.atomic import os_reason
 
         try:  # why, in words: access() says only no
-            os.statvfs(folder)
             ro = bool(os.statvfs(folder).f_flag & os.ST_RDONLY)
         except OSError:
             ro = False
